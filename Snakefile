@@ -1,0 +1,72 @@
+# tpmsflow: gravity discharge of powder out of TPMS unit cells, swept over geometry and k_c.
+#
+#   packing (L, seed) -> carve (geometry, L, seed, shell rule) -> discharge (geometry, k_c, L, seed)
+#   -> aggregate (retention.nc, kinematics.nc) -> figures (results/figures/*.png, *.pdf)
+#
+# Default sweep: `snakemake --cores 2`; full study: `--configfile config/paper.yaml`;
+# on a cluster: `--profile profiles/slurm`. The config is checked against
+# workflow/schemas/config.schema.yaml before any job runs.
+
+from snakemake.utils import min_version
+
+from tpmsflow.config import validate
+
+min_version("8.0")
+
+
+configfile: "config/config.yaml"
+
+
+validate(config, workflow.source_path("workflow/schemas/config.schema.yaml"))
+
+
+include: "workflow/rules/common.smk"
+
+
+wildcard_constraints:
+    geometry="|".join(GEOMETRIES),
+    kc="|".join(re.escape(k) for k in KC_KJ),
+    L=re.escape(L_LABEL),
+    seed="|".join(SEEDS),
+    shell=SHELL_RULE,
+
+
+rule all:
+    default_target: True
+    input:
+        "results/retention.nc",
+        "results/kinematics.nc",
+        list_figures(),
+
+
+rule packings:
+    input:
+        list_packings(),
+
+
+rule cells:
+    input:
+        list_cells(),
+
+
+rule runs:
+    input:
+        list_runs(),
+
+
+rule products:
+    input:
+        "results/retention.nc",
+        "results/kinematics.nc",
+
+
+rule figures:
+    input:
+        list_figures(),
+
+
+include: "workflow/rules/packing.smk"
+include: "workflow/rules/carve.smk"
+include: "workflow/rules/discharge.smk"
+include: "workflow/rules/aggregate.smk"
+include: "workflow/rules/figures.smk"

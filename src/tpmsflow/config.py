@@ -1,0 +1,156 @@
+"""Load and validate a sweep configuration against ``workflow/schemas/config.schema.yaml``.
+
+:func:`validate` fills the schema's defaults into the config (in place), checks it, and raises
+:class:`ConfigError` whose message names the offending key (``run.dt``, ``k_c[2]``, ...). The
+Snakefile calls it before any job is scheduled; it also works on its own::
+
+    from tpmsflow.config import load
+    cfg = load("config/config.yaml")
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+
+import yaml
+
+from . import params
+
+#: the schema shipped with the workflow (repository layout: src/tpmsflow/ -> ../../workflow/schemas)
+SCHEMA_PATH = Path(__file__).resolve().parents[2] / "workflow" / "schemas" / "config.schema.yaml"
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing, unknown, of the wrong type or out of range."""
+
+
+def load_schema(path: str | Path | None = None) -> dict:
+    """The config schema as a dict (from ``path`` or :data:`SCHEMA_PATH`)."""
+    with open(path or SCHEMA_PATH) as fh:
+        return yaml.safe_load(fh)
+
+
+def _fill_defaults(cfg: dict, schema: dict) -> None:
+    """Insert the schema's ``default`` for every absent key, recursing into objects."""
+    for key, sub in schema.get("properties", {}).items():
+        if key not in cfg and "default" in sub:
+            cfg[key] = copy.deepcopy(sub["default"])
+        if sub.get("type") == "object" and isinstance(cfg.get(key), dict):
+            _fill_defaults(cfg[key], sub)
+
+
+def _key(path) -> str:
+    out = ""
+    for p in path:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out or "<top level>"
+
+
+def _message(err) -> str:
+    path = list(err.absolute_path)
+    if err.validator == "additionalProperties":
+        known = sorted(err.schema.get("properties", {}))
+        extra = sorted(set(err.instance) - set(known))
+        where = _key(path + [extra[0]]) if extra else _key(path)
+        return f"config key {where!r}: unknown key (allowed here: {', '.join(known)})"
+    if err.validator == "type":
+        return f"config key {_key(path)!r}: {err.instance!r} is not of type {err.validator_value!r}"
+    return f"config key {_key(path)!r}: {err.message}"
+
+
+def _duration_s(cfg: dict, value: float) -> float:
+    if cfg["run"]["time_unit"] == "s":
+        return float(value)
+    L = cfg["L_over_d"] * cfg["particle"]["diameter"]
+    return float(value) * params.time_scale(L)
+
+
+def _check_consistency(cfg: dict) -> None:
+    """Cross-key rules a JSON Schema cannot express."""
+    run = cfg["run"]
+    duration = _duration_s(cfg, run["duration"])
+    interval = _duration_s(cfg, run["sample_interval"])
+    if interval > duration:
+        raise ConfigError(f"config key 'run.sample_interval': {run['sample_interval']} is longer than run.duration {run['duration']}")
+    if interval < run["dt"]:
+        raise ConfigError(f"config key 'run.sample_interval': shorter than one time step run.dt = {run['dt']} s")
+    L = cfg["L_over_d"] * cfg["particle"]["diameter"]
+    t_end_star = duration / params.time_scale(L)
+    for i, ts in enumerate(cfg["snapshots_t_star"]):
+        if ts > t_end_star * (1 + 1e-9):
+            raise ConfigError(
+                f"config key 'snapshots_t_star[{i}]': t* = {ts} is after the end of the run (t* = {t_end_star:.4g})"
+            )
+    for key, sweep in (("detail_geometries", "geometries"), ("detail_k_c", "k_c")):
+        for i, v in enumerate(cfg["figures"][key]):
+            if v not in cfg[sweep]:
+                raise ConfigError(f"config key 'figures.{key}[{i}]': {v!r} is not in {sweep} {cfg[sweep]}")
+    labels = [kc_label(k) for k in cfg["k_c"]]
+    if len(set(labels)) != len(labels):
+        raise ConfigError(f"config key 'k_c': values {cfg['k_c']} are not distinct at the precision of file names")
+    if cfg["shell"]["thickness_over_d"] >= cfg["L_over_d"] / 2:
+        raise ConfigError("config key 'shell.thickness_over_d': the shell must be thinner than half the cell")
+
+
+def validate(cfg: dict, schema: dict | str | Path | None = None) -> dict:
+    """Fill defaults into ``cfg`` (in place), validate it, and return it; :class:`ConfigError` if bad."""
+    import jsonschema
+
+    if not isinstance(schema, dict):
+        schema = load_schema(schema)
+    if not isinstance(cfg, dict):
+        raise ConfigError(f"config must be a mapping, got {type(cfg).__name__}")
+    _fill_defaults(cfg, schema)
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(cfg), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
+    if errors:
+        raise ConfigError(_message(errors[0]))
+    _check_consistency(cfg)
+    return cfg
+
+
+def load(path: str | Path, schema: dict | str | Path | None = None) -> dict:
+    """Read a YAML config file and :func:`validate` it."""
+    with open(path) as fh:
+        cfg = yaml.safe_load(fh) or {}
+    return validate(cfg, schema)
+
+
+def kc_label(k_c_kj: float) -> str:
+    """File-name label of a k_c value given in kJ m-3: ``35`` -> ``"35"``, ``37.5`` -> ``"37.5"``."""
+    v = float(k_c_kj)
+    if math.isclose(v, round(v), abs_tol=1e-9):
+        return str(int(round(v)))
+    return f"{v:.6g}"
+
+
+def run_settings(cfg: dict) -> dict:
+    """The resolved, SI settings of one discharge run (what ``tpmsflow.discharge`` takes)."""
+    d = cfg["particle"]["diameter"]
+    L = cfg["L_over_d"] * d
+    m = cfg["material"]
+    return {
+        "L": L,
+        "d": d,
+        "density": cfg["particle"]["density"],
+        "duration": _duration_s(cfg, cfg["run"]["duration"]),
+        "sample_interval": _duration_s(cfg, cfg["run"]["sample_interval"]),
+        "dt": cfg["run"]["dt"],
+        "threads": cfg["run"]["threads"],
+        "max_overlap_over_d": cfg["run"]["max_overlap_over_d"],
+        "progress_interval": cfg["run"]["progress_interval"],
+        "young": m["young"],
+        "poisson": m["poisson"],
+        "restitution": m["restitution"],
+        "friction": m["friction"],
+        "early_stop": bool(cfg["early_stop"]["enabled"]),
+        "early_stop_window_t_star": cfg["early_stop"]["window_t_star"],
+        "early_stop_ke_ratio": cfg["early_stop"]["kinetic_energy_ratio"],
+        "snapshots_t_star": list(cfg["snapshots_t_star"]),
+        "overlap_max_over_d": cfg["histograms"]["overlap_max_over_d"],
+        "overlap_bins": cfg["histograms"]["overlap_bins"],
+        "force_max_over_weight": cfg["histograms"]["force_max_over_weight"],
+        "force_bins": cfg["histograms"]["force_bins"],
+    }

@@ -1,0 +1,323 @@
+"""One discharge run: a carved cell drains under gravity; retention, kinematics and contacts sampled.
+
+:func:`run_discharge` takes a carved cell (``tpmsflow.tpms`` NetCDF layout, docs/interfaces.md)
+and the resolved SI settings of :func:`tpmsflow.config.run_settings`, drives the DEM engine
+(``tpmsflow.dem``) from event to event (retention samples and snapshot instants), and returns one
+self-describing Dataset:
+
+- per sample (``time`` [s] with ``t_star``): retention, powder inside/evacuated, cumulative exits
+  per face, kinetic energy, largest overlap, and the ``arrested`` flag;
+- per snapshot (``snapshot`` = requested t*): the mid-plane slab |y| < d/2 of free particles (x, z,
+  v_z, padded with NaN), and fixed-bin histograms (counts) of δ/d and |F|/F_g over all contacts.
+
+Early stop (on by default): when the cell is empty, or no particle has left for a window of
+``early_stop_window_t_star`` while the kinetic energy per particle inside is below
+``early_stop_ke_ratio`` · m g d, the remaining samples and snapshots are filled with the final
+state and flagged, so every run has the same time axis.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+
+from . import __version__, io, params, variables
+
+#: cube faces in the engine's order (``Simulation.exits_per_face``)
+FACES = ("-x", "+x", "-y", "+y", "-z", "+z")
+
+
+def _fmt_hms(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "--:--:--"
+    s = int(round(seconds))
+    return f"{s // 3600:02d}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+@dataclass
+class _Recorder:
+    """Sample and snapshot buffers, filled as the run advances."""
+
+    n_samples: int
+    n_snapshots: int
+    rows: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        n = self.n_samples
+        self.n_inside = np.zeros(n, np.int64)
+        self.n_evacuated = np.zeros(n, np.int64)
+        self.exits = np.zeros((n, len(FACES)), np.int64)
+        self.kinetic_energy = np.zeros(n)
+        self.max_overlap = np.full(n, np.nan)
+        self.arrested = np.zeros(n, np.int8)
+        self.snap_time = np.full(self.n_snapshots, np.nan)
+        self.snap_arrested = np.zeros(self.n_snapshots, np.int8)
+        self.slabs: list = [None] * self.n_snapshots
+        self.hists: list = [None] * self.n_snapshots
+
+
+def _max_overlap(sim) -> float:
+    try:
+        v = float(sim.max_overlap())
+    except Exception:  # noqa: BLE001 - no force evaluation yet
+        return float("nan")
+    return v
+
+
+def _slab(sim, d: float):
+    snap = sim.snapshot()
+    pos = np.asarray(snap["position"], float).reshape(-1, 3)
+    vel = np.asarray(snap["velocity"], float).reshape(-1, 3)
+    sel = np.abs(pos[:, 1]) < 0.5 * d
+    return pos[sel, 0], pos[sel, 2], vel[sel, 2]
+
+
+def _histograms(sim, settings: dict, d: float, weight: float):
+    try:
+        c = sim.contacts()
+        overlap = np.asarray(c["overlap"], float)
+        force = np.asarray(c["total_force"], float)
+    except Exception:  # noqa: BLE001 - no force evaluation yet: no contacts
+        overlap = np.zeros(0)
+        force = np.zeros(0)
+    if force.ndim == 2:
+        force = np.linalg.norm(force, axis=1)
+    force = np.abs(force)
+    o_edges = np.linspace(0.0, settings["overlap_max_over_d"], settings["overlap_bins"] + 1)
+    f_edges = np.linspace(0.0, settings["force_max_over_weight"], settings["force_bins"] + 1)
+    o, f = overlap / d, force / weight
+    o_hist = np.histogram(o, bins=o_edges)[0]
+    f_hist = np.histogram(f, bins=f_edges)[0]
+    return {
+        "overlap_hist": o_hist.astype(np.int64),
+        "force_hist": f_hist.astype(np.int64),
+        "overlap_overflow": int(np.count_nonzero(o > o_edges[-1])),
+        "force_overflow": int(np.count_nonzero(f > f_edges[-1])),
+        "n_contacts": int(overlap.size),
+        "o_edges": o_edges,
+        "f_edges": f_edges,
+    }
+
+
+def make_simulation(cell: xr.Dataset, settings: dict, k_c: float, engine=None):
+    """The engine's ``Simulation`` for ``cell`` at cohesion ``k_c`` [J m-3], powder at rest."""
+    if engine is None:
+        from . import dem as engine
+    a = 0.5 * float(cell.attrs["L"])
+    if not math.isclose(2 * a, settings["L"], rel_tol=1e-6):
+        raise ValueError(f"cell edge L = {2 * a} m differs from the configured L = {settings['L']} m")
+    kind = np.asarray(cell["kind"].values, np.int8)
+    state = engine.make_state(
+        np.ascontiguousarray(cell["position"].values, dtype=float),
+        np.ascontiguousarray(cell["radius"].values, dtype=float),
+        kind=np.where(kind == 1, engine.FROZEN, engine.FREE),
+        density=settings["density"],
+    )
+    mat = engine.Material(
+        young=settings["young"], poisson=settings["poisson"], restitution=settings["restitution"],
+        friction=settings["friction"], cohesion=float(k_c),
+    )
+    return engine.Simulation(
+        state, box_lo=(-a, -a, -a), box_hi=(a, a, a), material=mat, dt=settings["dt"],
+        gravity=(0.0, 0.0, -params.GRAVITY), max_overlap=settings["max_overlap_over_d"],
+        n_threads=settings["threads"],
+    )
+
+
+def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, engine=None,
+                  config: dict | None = None, sim=None) -> xr.Dataset:
+    """Discharge ``cell`` at cohesion ``k_c`` [J m-3] with ``settings`` (:func:`tpmsflow.config.run_settings`).
+
+    ``log`` receives progress lines (t*, retention, particle-steps/s, ETA). ``config`` (the full
+    resolved config of the run) is recorded in the output's attributes. Returns the run Dataset.
+    """
+    import numba
+
+    wall0 = _time.perf_counter()
+    d, L, dt = settings["d"], settings["L"], settings["dt"]
+    T = params.time_scale(L)
+    weight = params.particle_weight(d, settings["density"])
+    mass = params.particle_mass(d, settings["density"])
+    if sim is None:
+        sim = make_simulation(cell, settings, k_c, engine=engine)
+
+    # a regular clock: the run ends on a sample (duration rounded to whole sample intervals)
+    every = max(1, int(round(settings["sample_interval"] / dt)))
+    n_total = every * max(1, int(round(settings["duration"] / (every * dt))))
+    sample_steps = np.arange(0, n_total + 1, every, dtype=np.int64)
+    snap_ts = np.asarray(settings["snapshots_t_star"], float)
+    snap_steps = np.minimum(np.rint(snap_ts * T / dt).astype(np.int64), n_total)
+    events = np.union1d(sample_steps, snap_steps)
+    sample_index = {int(s): i for i, s in enumerate(sample_steps)}
+    snap_index: dict[int, list[int]] = {}
+    for i, s in enumerate(snap_steps):
+        snap_index.setdefault(int(s), []).append(i)
+
+    rec = _Recorder(len(sample_steps), len(snap_steps))
+    n0 = int(sim.n_initial_free)
+    window_steps = int(round(settings["early_stop_window_t_star"] * T / dt))
+    last_exit_step, last_evacuated = 0, -1
+    stop_reason, stop_step = "completed", None
+    last_log = [_time.perf_counter()]
+
+    def progress(s, force=False):
+        now = _time.perf_counter()
+        if not force and now - last_log[0] < settings["progress_interval"]:
+            return
+        last_log[0] = now
+        el = now - wall0
+        rate = s.particle_steps / el if el > 0 else float("nan")
+        done = s.step / n_total if n_total else 1.0
+        eta = el * (1 - done) / done if done > 0 else float("nan")
+        ret = s.n_inside / n0 if n0 else 0.0
+        log(f"t* = {s.time / T:7.3f}  (step {s.step}/{n_total})  retention = {ret:.4f}  "
+            f"inside = {s.n_inside}  {rate:.3g} particle-steps/s  elapsed {_fmt_hms(el)}  ETA {_fmt_hms(eta)}")
+
+    def record_sample(i):
+        rec.n_inside[i] = sim.n_inside
+        rec.n_evacuated[i] = sim.n_evacuated
+        rec.exits[i] = np.asarray(sim.exits_per_face(), np.int64)
+        rec.kinetic_energy[i] = float(sim.kinetic_energy())
+        rec.max_overlap[i] = _max_overlap(sim)
+
+    def record_snapshot(j, arrested_flag):
+        rec.snap_time[j] = sim.time
+        rec.snap_arrested[j] = arrested_flag
+        rec.slabs[j] = _slab(sim, d)
+        rec.hists[j] = _histograms(sim, settings, d, weight)
+
+    log(f"discharge: {n0} powder particles, k_c = {k_c:g} J m-3, L = {L:.4g} m, "
+        f"{n_total} steps of {dt:g} s (t* end = {n_total * dt / T:.3f}), sample every {every} steps")
+    for ev in events:
+        ev = int(ev)
+        if ev > sim.step:
+            sim.run(ev - sim.step, callback=progress, every=min(every, 1000))
+        if ev in sample_index:
+            record_sample(sample_index[ev])
+        for j in snap_index.get(ev, []):
+            record_snapshot(j, 0)
+        if ev in sample_index:
+            if sim.n_evacuated != last_evacuated:
+                last_evacuated, last_exit_step = sim.n_evacuated, ev
+            if settings["early_stop"] and ev < n_total:
+                ke_limit = settings["early_stop_ke_ratio"] * sim.n_inside * mass * params.GRAVITY * d
+                if sim.n_inside == 0:
+                    stop_reason = "empty"
+                elif ev - last_exit_step >= window_steps and sim.kinetic_energy() <= ke_limit:
+                    stop_reason = "arrested"
+                if stop_reason != "completed":
+                    stop_step = ev
+                    break
+    progress(sim, force=True)
+
+    if stop_step is not None:
+        i_last = sample_index[stop_step]
+        log(f"early stop ({stop_reason}) at t* = {stop_step * dt / T:.3f}: "
+            f"remaining samples filled with the final state and flagged arrested")
+        for name in ("n_inside", "n_evacuated", "exits", "kinetic_energy", "max_overlap"):
+            arr = getattr(rec, name)
+            arr[i_last + 1:] = arr[i_last]
+        rec.arrested[i_last + 1:] = 1
+        for j, s in enumerate(snap_steps):
+            if s > stop_step:
+                record_snapshot(j, 1)
+
+    wall = _time.perf_counter() - wall0
+    rate = sim.particle_steps / wall if wall > 0 else float("nan")
+    ds = _assemble(cell, settings, k_c, rec, sample_steps, snap_ts, n0, d, L, dt, T)
+    ds["wall_time"] = wall
+    ds["particle_steps_per_s"] = rate
+    ds["arrested_t_star"] = stop_step * dt / T if stop_step is not None else np.nan
+    variables.annotate(ds)
+    ds["arrested"].attrs.update(flag_values=np.array([0, 1], np.int8), flag_meanings="simulated filled_with_final_state")
+    ds["overlap_bin"].attrs["bounds"] = "overlap_bin_bounds"
+    ds["force_bin"].attrs["bounds"] = "force_bin_bounds"
+    ds.attrs = io.provenance_attrs(
+        f"tpmsflow discharge run: {cell.attrs.get('geometry', '?')}, k_c = {k_c:g} J m-3",
+        package_version=__version__,
+        git_revision=io.git_revision(),
+        numba_version=numba.__version__,
+        numpy_version=np.__version__,
+        n_threads=int(settings["threads"]),
+        numba_threads=int(numba.get_num_threads()),
+        wall_time_s=float(wall),
+        particle_steps=int(sim.particle_steps),
+        particle_steps_per_s=float(rate),
+        neighbour_rebuilds=int(getattr(sim, "rebuilds", -1)),
+        stop_reason=stop_reason,
+        early_stop=int(bool(settings["early_stop"])),
+        config=json.dumps(config if config is not None else {}, sort_keys=True),
+        settings=json.dumps(settings, sort_keys=True),
+        shell_rule=str(cell.attrs.get("shell_rule", "")),
+        shell_thickness=float(cell.attrs.get("shell_thickness", np.nan)),
+        side=str(cell.attrs.get("side", "")),
+        hostname=os.uname().nodename,
+    )
+    log(f"done: {stop_reason}, final retention {ds['retention'].values[-1]:.4f}, wall {_fmt_hms(wall)}, "
+        f"{rate:.3g} particle-steps/s")
+    return ds
+
+
+def _assemble(cell, settings, k_c, rec, sample_steps, snap_ts, n0, d, L, dt, T) -> xr.Dataset:
+    time = sample_steps * dt
+    n_slab = max([len(s[0]) for s in rec.slabs] + [1])
+    slab = {k: np.full((len(snap_ts), n_slab), np.nan) for k in ("x", "z", "vz")}
+    counts = np.zeros(len(snap_ts), np.int64)
+    for j, (x, z, vz) in enumerate(rec.slabs):
+        counts[j] = len(x)
+        slab["x"][j, :len(x)], slab["z"][j, :len(x)], slab["vz"][j, :len(x)] = x, z, vz
+    h0 = rec.hists[0]
+    o_edges, f_edges = h0["o_edges"], h0["f_edges"]
+    kind = np.asarray(cell["kind"].values)
+    pos = np.asarray(cell["position"].values)
+    shell_sel = (kind == 1) & (np.abs(pos[:, 1]) < 0.5 * d)
+    retention = rec.n_inside / n0 if n0 else np.zeros(len(time))
+    ds = xr.Dataset(
+        {
+            "retention": ("time", retention),
+            "n_inside": ("time", rec.n_inside),
+            "n_evacuated": ("time", rec.n_evacuated),
+            "exits": (("time", "face"), rec.exits),
+            "kinetic_energy": ("time", rec.kinetic_energy),
+            "max_overlap": ("time", rec.max_overlap),
+            "max_overlap_over_d": ("time", rec.max_overlap / d),
+            "arrested": ("time", rec.arrested),
+            "snapshot_arrested": ("snapshot", rec.snap_arrested),
+            "slab_count": ("snapshot", counts),
+            "slab_x": (("snapshot", "slab"), slab["x"].astype(np.float32)),
+            "slab_z": (("snapshot", "slab"), slab["z"].astype(np.float32)),
+            "slab_vz": (("snapshot", "slab"), slab["vz"].astype(np.float32)),
+            "shell_slab_x": ("shell_slab", pos[shell_sel, 0].astype(np.float32)),
+            "shell_slab_z": ("shell_slab", pos[shell_sel, 2].astype(np.float32)),
+            "n_contacts": ("snapshot", np.array([h["n_contacts"] for h in rec.hists], np.int64)),
+            "overlap_hist": (("snapshot", "overlap_bin"), np.stack([h["overlap_hist"] for h in rec.hists])),
+            "force_hist": (("snapshot", "force_bin"), np.stack([h["force_hist"] for h in rec.hists])),
+            "overlap_overflow": ("snapshot", np.array([h["overlap_overflow"] for h in rec.hists], np.int64)),
+            "force_overflow": ("snapshot", np.array([h["force_overflow"] for h in rec.hists], np.int64)),
+            "overlap_bin_bounds": (("overlap_bin", "bounds"), np.stack([o_edges[:-1], o_edges[1:]], axis=1)),
+            "force_bin_bounds": (("force_bin", "bounds"), np.stack([f_edges[:-1], f_edges[1:]], axis=1)),
+            "n_powder_initial": ((), n0),
+            "n_shell": ((), int(np.count_nonzero(kind == 1))),
+        },
+        coords={
+            "time": ("time", time),
+            "t_star": ("time", time / T),
+            "face": ("face", np.array(FACES)),
+            "snapshot": ("snapshot", snap_ts),
+            "snapshot_time": ("snapshot", rec.snap_time),
+            "overlap_bin": ("overlap_bin", 0.5 * (o_edges[:-1] + o_edges[1:])),
+            "force_bin": ("force_bin", 0.5 * (f_edges[:-1] + f_edges[1:])),
+            "geometry": ((), str(cell.attrs.get("geometry", "unknown"))),
+            "k_c": ((), float(k_c)),
+            "seed": ((), int(cell.attrs.get("seed", -1))),
+            "L": ((), float(L)),
+            "d": ((), float(d)),
+        },
+    )
+    return ds

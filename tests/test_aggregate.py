@@ -1,0 +1,215 @@
+"""Discharge bookkeeping, aggregation and figures, on a stand-in engine (fast, no DEM physics).
+
+The stand-in honours the engine contract of docs/interfaces.md: particles leave through the
+bottom face at a prescribed rate, so retention curves, crossing times and early stops are known.
+"""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from tpmsflow import aggregate, discharge, params, plotting, variables
+from tpmsflow.config import run_settings, validate
+
+D = params.D_PARTICLE
+
+
+class FakeSimulation:
+    """Drains ``rate`` particles per step (fractional accumulation) out of the -z face until ``floor``."""
+
+    def __init__(self, state, box_lo, box_hi, material, dt, gravity, skin=None, max_overlap=0.15, n_threads=None):
+        self.state, self.dt, self.k_c = state, dt, material.cohesion
+        free = state["kind"] == 0
+        self.ids = np.nonzero(free)[0]
+        self.n_initial_free = int(free.sum())
+        self.rate = 0.2 if self.k_c == 0 else 0.1
+        self.floor = 0 if self.k_c == 0 else int(0.4 * self.n_initial_free)
+        self.step, self.particle_steps, self.rebuilds, self._acc = 0, 0, 0, 0.0
+        self.n_evacuated, self._exit_time = 0, []
+
+    time = property(lambda self: self.step * self.dt)
+    n_inside = property(lambda self: self.n_initial_free - self.n_evacuated)
+    n_free = n_inside
+
+    def run(self, n_steps, callback=None, every=0):
+        for _ in range(n_steps):
+            self.particle_steps += self.n_inside
+            self.step += 1
+            self._acc += self.rate
+            while self._acc >= 1 and self.n_inside > self.floor:
+                self._acc -= 1
+                self.n_evacuated += 1
+                self._exit_time.append(self.time)
+            if callback is not None and every and self.step % every == 0:
+                callback(self)
+
+    def kinetic_energy(self):
+        moving = self.n_inside > self.floor
+        return 1e-12 * self.n_inside if moving else 0.0
+
+    def max_overlap(self):
+        return 0.004 * D
+
+    def snapshot(self):
+        ids = self.ids[self.n_evacuated:]
+        pos = self.state["position"][ids]
+        vel = np.zeros_like(pos)
+        vel[:, 2] = -0.05 if self.n_inside > self.floor else 0.0
+        return {"id": ids, "position": pos, "velocity": vel}
+
+    def contacts(self):
+        n = self.n_inside
+        rng = np.random.default_rng(self.step)
+        return {"i_id": np.arange(n), "j_id": np.arange(n), "overlap": rng.uniform(0, 0.02 * D, n),
+                "normal_force": rng.uniform(0, 1e-7, n), "total_force": rng.uniform(0, 1e-7, n),
+                "j_frozen": np.zeros(n, bool)}
+
+    def exits_per_face(self):
+        return np.array([0, 0, 0, 0, self.n_evacuated, 0])
+
+
+FAKE_ENGINE = types.SimpleNamespace(
+    FREE=0, FROZEN=1, Simulation=FakeSimulation,
+    Material=lambda **kw: types.SimpleNamespace(**kw),
+    make_state=lambda position, radius, kind=None, density=7980.0: {"position": position, "radius": radius, "kind": kind},
+)
+
+
+def fake_cell(geometry="schwarz_p", seed=1, L_over_d=12, n=600):
+    L = L_over_d * D
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(-L / 2, L / 2, (n, 3))
+    kind = (rng.random(n) < 0.3).astype(np.int8)
+    ds = xr.Dataset(
+        {"position": (("particle", "axis"), pos), "radius": ("particle", np.full(n, D / 2)), "kind": ("particle", kind)},
+        coords={"axis": ["x", "y", "z"]},
+    )
+    ds.attrs.update(geometry=geometry, seed=seed, L=L, d=D, shell_rule="level_set", shell_thickness=4 * D, side="negative")
+    return ds
+
+
+def small_config(**run):
+    cfg = {"L_over_d": 12, "k_c": [0, 35], "run": {"time_unit": "t_star", "duration": 0.4, "sample_interval": 0.02, **run},
+           "snapshots_t_star": [0.05, 0.2, 0.35], "early_stop": {"window_t_star": 0.05}}
+    return validate(cfg)
+
+
+def fake_run(geometry="schwarz_p", k_c_kj=0.0, seed=1, cfg=None):
+    cfg = cfg or small_config()
+    settings = run_settings(cfg)
+    return discharge.run_discharge(fake_cell(geometry, seed), settings, k_c_kj * 1e3, engine=FAKE_ENGINE,
+                                   log=lambda s: None, config=cfg)
+
+
+def test_run_dataset_bookkeeping():
+    ds = fake_run()
+    ret = ds["retention"].values
+    assert ret[0] == 1.0
+    assert np.all(np.diff(ret) <= 0)
+    n0 = int(ds["n_powder_initial"])
+    np.testing.assert_array_equal(ds["n_inside"] + ds["n_evacuated"], n0)
+    np.testing.assert_array_equal(ds["exits"].sum("face"), ds["n_evacuated"])
+    assert ds["time"].attrs["units"] == "s" and "t_star" in ds.coords
+    np.testing.assert_allclose(ds["t_star"][-1], 0.4, rtol=1e-3)
+    assert ds.attrs["stop_reason"] == "empty"
+    assert ds["arrested"].values[-1] == 1 and ds["arrested"].values[0] == 0
+    assert ds["slab_count"].sizes["snapshot"] == 3
+    assert int(ds["overlap_hist"].sum()) + int(ds["overlap_overflow"].sum()) == int(ds["n_contacts"].sum())
+    for key in ("numba_version", "numpy_version", "git_revision", "package_version", "config", "n_threads",
+                "wall_time_s", "particle_steps_per_s"):
+        assert key in ds.attrs, key
+    assert not variables.missing_metadata(ds)
+
+
+def test_early_stop_arrested_fills_final_state():
+    ds = fake_run(k_c_kj=35.0)
+    assert ds.attrs["stop_reason"] == "arrested"
+    arrested = ds["arrested"].values.astype(bool)
+    assert arrested.any()
+    final = ds["retention"].values[~arrested][-1]
+    np.testing.assert_allclose(ds["retention"].values[arrested], final)
+    np.testing.assert_allclose(final, 0.4, atol=0.01)
+    assert np.isfinite(float(ds["arrested_t_star"]))
+
+
+def test_early_stop_off_runs_to_the_end():
+    cfg = small_config()
+    cfg["early_stop"]["enabled"] = False
+    ds = fake_run(k_c_kj=35.0, cfg=cfg)
+    assert ds.attrs["stop_reason"] == "completed"
+    assert not ds["arrested"].values.any()
+
+
+def test_crossing_time_interpolates():
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    r = np.array([1.0, 0.8, 0.4, 0.0])
+    assert aggregate.crossing_time(t, r, 0.5) == pytest.approx(1.75)
+    assert aggregate.crossing_time(t, r, 0.1) == pytest.approx(2.75)
+    assert np.isnan(aggregate.crossing_time(t, np.ones(4), 0.5))
+
+
+@pytest.fixture(scope="module")
+def run_files(tmp_path_factory):
+    root = tmp_path_factory.mktemp("runs")
+    paths = []
+    for g in ("schwarz_p", "gyroid"):
+        for k in (0.0, 35.0):
+            for s in (1, 2):
+                p = root / f"{g}_kc{k:g}_seed{s}.nc"
+                fake_run(g, k, s).to_netcdf(p)
+                paths.append(p)
+    return paths
+
+
+def test_aggregate_retention(run_files):
+    ds = aggregate.aggregate_retention(run_files, geometries=["schwarz_p", "gyroid"])
+    assert list(ds["geometry"].values) == ["schwarz_p", "gyroid"]
+    assert ds["retention"].dims == ("geometry", "k_c", "seed", "t_star")
+    np.testing.assert_allclose(ds["k_c"].values, [0.0, 35e3])
+    assert ds["k_c"].attrs["units"] == "J m-3"
+    assert "time" in ds.coords and ds["time"].dims == ("t_star",)
+    assert ds["final_retention_mean"].dims == ("geometry", "k_c")
+    assert np.all(np.isfinite(ds["final_retention_std"]))
+    np.testing.assert_allclose(ds["final_retention"].sel(k_c=35e3), 0.4, atol=0.01)
+    # k_c = 0 drains fully; retention 0.5 is crossed before retention 0.1
+    assert np.all(ds["t50_star"].sel(k_c=0) < ds["t10_star"].sel(k_c=0))
+    assert np.all(np.isnan(ds["t10_star"].sel(k_c=35e3)))
+    assert not variables.missing_metadata(ds)
+    for key in ("Conventions", "title", "source", "history", "references"):
+        assert ds.attrs[key]
+
+
+def test_aggregate_kinematics(run_files):
+    ds = aggregate.aggregate_kinematics(run_files)
+    assert ds["slab_vz"].dims[:4] == ("geometry", "k_c", "seed", "snapshot")
+    assert ds["overlap_hist"].dims == ("geometry", "k_c", "seed", "snapshot", "overlap_bin")
+    assert ds["overlap_bin_bounds"].dims == ("overlap_bin", "bounds")
+    assert not variables.missing_metadata(ds)
+
+
+def test_aggregate_refuses_other_time_axis(run_files, tmp_path):
+    other = fake_run(cfg=small_config(sample_interval=0.04))
+    p = tmp_path / "other.nc"
+    other.to_netcdf(p)
+    with pytest.raises(ValueError, match="time axis"):
+        aggregate.aggregate_retention([run_files[0], p])
+
+
+def test_figures_render(run_files, tmp_path):
+    ret = aggregate.aggregate_retention(run_files)
+    kin = aggregate.aggregate_kinematics(run_files)
+    figs = [
+        plotting.plot_retention_vs_time(ret, "gyroid"),
+        plotting.plot_retention_by_geometry(ret, 35e3),
+        plotting.plot_retention_vs_kc(ret),
+        plotting.plot_kinematics(kin, "schwarz_p", 0.0),
+        plotting.plot_contact_histograms(kin, "schwarz_p", 35e3),
+    ]
+    for i, fig in enumerate(figs):
+        assert fig.axes and all(ax.get_xlabel() for ax in fig.axes if ax.get_visible() and ax.get_label() != "<colorbar>")
+        plotting.save(fig, tmp_path / f"f{i}.png")
+        assert (tmp_path / f"f{i}.png").stat().st_size > 1000

@@ -1,0 +1,19 @@
+# Software of every rule (used with `snakemake --sdm conda`); the default is the active Python
+# environment with `pip install -e .` done, which provides the same packages.
+channels:
+  - conda-forge
+  - nodefaults
+dependencies:
+  - python >=3.11
+  - numpy >=1.26
+  - numba >=0.59
+  - scipy >=1.11
+  - xarray >=2023.12
+  - netcdf4 >=1.6.5
+  - matplotlib-base >=3.8
+  - pyyaml >=6.0
+  - tqdm >=4.66
+  - jsonschema >=4.20
+  - pip
+  - pip:
+      - -e ../..

@@ -1,0 +1,43 @@
+# The sweep's two products, from every run of the config.
+
+
+rule aggregate_retention:
+    input:
+        runs=list_runs(),
+    output:
+        "results/retention.nc",
+    params:
+        geometries=GEOMETRIES,
+    log:
+        "logs/aggregate/retention.log",
+    benchmark:
+        "benchmarks/aggregate/retention.tsv"
+    threads: 1
+    resources:
+        runtime=10,
+        mem_mb=2000,
+    conda:
+        "../envs/tpmsflow.yaml"
+    script:
+        "../scripts/aggregate_retention.py"
+
+
+rule aggregate_kinematics:
+    input:
+        runs=list_runs(),
+    output:
+        "results/kinematics.nc",
+    params:
+        geometries=GEOMETRIES,
+    log:
+        "logs/aggregate/kinematics.log",
+    benchmark:
+        "benchmarks/aggregate/kinematics.tsv"
+    threads: 1
+    resources:
+        runtime=10,
+        mem_mb=4000,
+    conda:
+        "../envs/tpmsflow.yaml"
+    script:
+        "../scripts/aggregate_kinematics.py"

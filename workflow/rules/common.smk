@@ -1,0 +1,156 @@
+# Helpers of the rules: the sweep's closed sets, input functions and parameter lookups.
+# The config has been validated (and its defaults filled) by the Snakefile before this runs.
+
+import math
+import re
+from pathlib import Path
+
+from tpmsflow.config import kc_label, run_settings
+
+GEOMETRIES = list(config["geometries"])
+KC_KJ = {kc_label(k): float(k) for k in config["k_c"]}
+L_LABEL = kc_label(config["L_over_d"])
+SEEDS = [str(s) for s in config["seeds"]]
+SHELL_RULE = config["shell"]["rule"]
+MATPLOTLIBRC = str(Path(workflow.basedir) / "workflow" / "matplotlibrc")
+
+
+def detail_geometries():
+    """Geometries that get per-run figures (config figures.detail_geometries, empty = all)."""
+    return list(config["figures"]["detail_geometries"]) or GEOMETRIES
+
+
+def detail_kc_labels():
+    """k_c labels that get per-run figures (config figures.detail_k_c, empty = all)."""
+    chosen = config["figures"]["detail_k_c"]
+    return [kc_label(k) for k in chosen] if chosen else list(KC_KJ)
+
+
+def list_packings():
+    return expand("results/packings/L{L}_seed{seed}.nc", L=L_LABEL, seed=SEEDS)
+
+
+def list_cells():
+    return expand(
+        "results/cells/{geometry}_L{L}_seed{seed}_{shell}.nc",
+        geometry=GEOMETRIES,
+        L=L_LABEL,
+        seed=SEEDS,
+        shell=SHELL_RULE,
+    )
+
+
+def list_runs():
+    return expand(
+        "results/runs/{geometry}_kc{kc}_L{L}_seed{seed}.nc",
+        geometry=GEOMETRIES,
+        kc=list(KC_KJ),
+        L=L_LABEL,
+        seed=SEEDS,
+    )
+
+
+def list_figures():
+    per_geometry = expand(
+        "results/figures/retention_vs_time_{geometry}.{ext}",
+        geometry=GEOMETRIES,
+        ext=["png", "pdf"],
+    )
+    per_kc = expand(
+        "results/figures/retention_by_geometry_kc{kc}.{ext}",
+        kc=list(KC_KJ),
+        ext=["png", "pdf"],
+    )
+    overview = expand("results/figures/retention_vs_kc.{ext}", ext=["png", "pdf"])
+    per_run = expand(
+        "results/figures/{kind}_{geometry}_kc{kc}.{ext}",
+        kind=["kinematics", "contact_histograms"],
+        geometry=detail_geometries(),
+        kc=detail_kc_labels(),
+        ext=["png", "pdf"],
+    )
+    return per_geometry + per_kc + overview + per_run
+
+
+def get_cell(wildcards):
+    """The carved cell a discharge run starts from."""
+    return expand(
+        "results/cells/{geometry}_L{L}_seed{seed}_{shell}.nc",
+        geometry=wildcards.geometry,
+        L=wildcards.L,
+        seed=wildcards.seed,
+        shell=SHELL_RULE,
+    )[0]
+
+
+def get_seed(wildcards):
+    """Packing seed of the job, as an integer."""
+    return int(wildcards.seed)
+
+
+def get_cell_length(wildcards):
+    """Cube edge L [m]."""
+    return float(config["L_over_d"]) * float(config["particle"]["diameter"])
+
+
+def get_shell_thickness(wildcards):
+    """Shell thickness [m]."""
+    return float(config["shell"]["thickness_over_d"]) * float(
+        config["particle"]["diameter"]
+    )
+
+
+def get_kc_si(wildcards):
+    """Cohesion energy density of the run [J m-3] (config k_c is in kJ m-3)."""
+    return KC_KJ[wildcards.kc] * 1e3
+
+
+def get_run_settings(wildcards):
+    """Resolved SI settings of one discharge run (threads come from the rule's threads)."""
+    settings = run_settings(config)
+    settings.pop("threads")
+    return settings
+
+
+def get_run_config(wildcards):
+    """The full resolved config of one run, recorded in its NetCDF (only keys that affect it)."""
+    keys = (
+        "L_over_d",
+        "particle",
+        "shell",
+        "material",
+        "run",
+        "early_stop",
+        "snapshots_t_star",
+        "histograms",
+    )
+    cfg = {k: config[k] for k in keys}
+    cfg["run"] = {
+        k: v
+        for k, v in cfg["run"].items()
+        if k not in ("threads", "expected_particle_steps_per_s")
+    }
+    cfg.update(
+        geometry=wildcards.geometry, k_c=KC_KJ[wildcards.kc], seed=int(wildcards.seed)
+    )
+    return cfg
+
+
+def estimate_powder_particles():
+    """Rough powder count: half the cube at solid fraction phi (sizes resources only)."""
+    n_total = config["particle"]["phi"] * config["L_over_d"] ** 3 / (math.pi / 6.0)
+    return 0.5 * n_total
+
+
+def estimate_discharge_runtime(wildcards, threads):
+    """Runtime resource of a discharge job [min], from the assumed throughput per thread."""
+    settings = run_settings(config)
+    steps = settings["duration"] / settings["dt"]
+    rate = config["run"]["expected_particle_steps_per_s"] * threads
+    return int(math.ceil(1.5 * estimate_powder_particles() * steps / rate / 60.0)) + 5
+
+
+def estimate_memory_mb(wildcards):
+    """mem_mb resource of a packing, carving or discharge job."""
+    n_total = 2.0 * estimate_powder_particles()
+    return int(1000 + 5e-3 * n_total)

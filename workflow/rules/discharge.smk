@@ -1,0 +1,24 @@
+# One DEM discharge run per (geometry, k_c, L, seed): retention, kinematics, contacts.
+
+
+rule discharge:
+    input:
+        cell=get_cell,
+    output:
+        "results/runs/{geometry}_kc{kc}_L{L}_seed{seed}.nc",
+    params:
+        k_c=get_kc_si,
+        settings=get_run_settings,
+        run_config=get_run_config,
+    log:
+        "logs/discharge/{geometry}_kc{kc}_L{L}_seed{seed}.log",
+    benchmark:
+        "benchmarks/discharge/{geometry}_kc{kc}_L{L}_seed{seed}.tsv"
+    threads: config["run"]["threads"]
+    resources:
+        runtime=estimate_discharge_runtime,
+        mem_mb=estimate_memory_mb,
+    conda:
+        "../envs/tpmsflow.yaml"
+    script:
+        "../scripts/discharge.py"

@@ -1,0 +1,116 @@
+# The paper's figures (SPEC section 5), PNG and PDF, from the aggregated products.
+
+
+rule figure_retention_vs_time:
+    input:
+        data="results/retention.nc",
+        rc=MATPLOTLIBRC,
+    output:
+        png="results/figures/retention_vs_time_{geometry}.png",
+        pdf="results/figures/retention_vs_time_{geometry}.pdf",
+    params:
+        geometry="{geometry}",
+    log:
+        "logs/figures/retention_vs_time_{geometry}.log",
+    benchmark:
+        "benchmarks/figures/retention_vs_time_{geometry}.tsv"
+    threads: 1
+    resources:
+        runtime=5,
+        mem_mb=1000,
+    conda:
+        "../envs/tpmsflow.yaml"
+    script:
+        "../scripts/figure.py"
+
+
+rule figure_retention_by_geometry:
+    input:
+        data="results/retention.nc",
+        rc=MATPLOTLIBRC,
+    output:
+        png="results/figures/retention_by_geometry_kc{kc}.png",
+        pdf="results/figures/retention_by_geometry_kc{kc}.pdf",
+    params:
+        k_c=get_kc_si,
+    log:
+        "logs/figures/retention_by_geometry_kc{kc}.log",
+    benchmark:
+        "benchmarks/figures/retention_by_geometry_kc{kc}.tsv"
+    threads: 1
+    resources:
+        runtime=5,
+        mem_mb=1000,
+    conda:
+        "../envs/tpmsflow.yaml"
+    script:
+        "../scripts/figure.py"
+
+
+rule figure_retention_vs_kc:
+    input:
+        data="results/retention.nc",
+        rc=MATPLOTLIBRC,
+    output:
+        png="results/figures/retention_vs_kc.png",
+        pdf="results/figures/retention_vs_kc.pdf",
+    log:
+        "logs/figures/retention_vs_kc.log",
+    benchmark:
+        "benchmarks/figures/retention_vs_kc.tsv"
+    threads: 1
+    resources:
+        runtime=5,
+        mem_mb=1000,
+    conda:
+        "../envs/tpmsflow.yaml"
+    script:
+        "../scripts/figure.py"
+
+
+rule figure_kinematics:
+    input:
+        data="results/kinematics.nc",
+        rc=MATPLOTLIBRC,
+    output:
+        png="results/figures/kinematics_{geometry}_kc{kc}.png",
+        pdf="results/figures/kinematics_{geometry}_kc{kc}.pdf",
+    params:
+        geometry="{geometry}",
+        k_c=get_kc_si,
+    log:
+        "logs/figures/kinematics_{geometry}_kc{kc}.log",
+    benchmark:
+        "benchmarks/figures/kinematics_{geometry}_kc{kc}.tsv"
+    threads: 1
+    resources:
+        runtime=5,
+        mem_mb=2000,
+    conda:
+        "../envs/tpmsflow.yaml"
+    script:
+        "../scripts/figure.py"
+
+
+rule figure_contact_histograms:
+    input:
+        data="results/kinematics.nc",
+        rc=MATPLOTLIBRC,
+    output:
+        png="results/figures/contact_histograms_{geometry}_kc{kc}.png",
+        pdf="results/figures/contact_histograms_{geometry}_kc{kc}.pdf",
+    params:
+        geometry="{geometry}",
+        k_c=get_kc_si,
+    log:
+        "logs/figures/contact_histograms_{geometry}_kc{kc}.log",
+    benchmark:
+        "benchmarks/figures/contact_histograms_{geometry}_kc{kc}.tsv"
+    threads: 1
+    resources:
+        runtime=5,
+        mem_mb=2000,
+    conda:
+        "../envs/tpmsflow.yaml"
+    script:
+        "../scripts/figure.py"

@@ -1,0 +1,300 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: tpmsflow sweep configuration
+description: >
+  One discharge run per (geometry, k_c, packing seed). Every key has a description, a unit
+  ("1" for dimensionless), a default and bounds; an unknown key, a wrong type or an
+  out-of-range value is rejected before any job runs, with the key named in the message.
+type: object
+additionalProperties: false
+properties:
+  geometries:
+    description: TPMS unit cells to discharge (closed set, docs/interfaces.md)
+    unit: "1"
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items:
+      type: string
+      enum: [schwarz_p, gyroid, diamond, iwp, frd, i2y]
+    default: [schwarz_p, gyroid]
+  k_c:
+    description: SJKR cohesion energy densities of the sweep (converted to J m-3 for the engine)
+    unit: kJ m-3
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items:
+      type: number
+      minimum: 0
+      maximum: 200
+    default: [0, 35]
+  L_over_d:
+    description: cube edge L in particle diameters (the paper uses 100)
+    unit: "1"
+    type: number
+    minimum: 8
+    maximum: 200
+    default: 40
+  seeds:
+    description: packing seeds; one packing per seed, shared by every geometry and k_c
+    unit: "1"
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items:
+      type: integer
+      minimum: 0
+      maximum: 2147483647
+    default: [1]
+  particle:
+    description: particle size, density and packing
+    unit: "-"
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      diameter:
+        description: particle diameter d (monodisperse)
+        unit: m
+        type: number
+        exclusiveMinimum: 0
+        maximum: 0.01
+        default: 4.5e-05
+      density:
+        description: particle density, powder and shell alike
+        unit: kg m-3
+        type: number
+        exclusiveMinimum: 0
+        maximum: 30000
+        default: 7980.0
+      phi:
+        description: packing solid fraction before carving
+        unit: "1"
+        type: number
+        exclusiveMinimum: 0.3
+        exclusiveMaximum: 0.64
+        default: 0.62
+  shell:
+    description: how the frozen shell is carved out of the packing
+    unit: "-"
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      rule:
+        description: level_set (the paper's C3 <= f <= C2) or distance (|f|/|grad f| <= t/2)
+        unit: "-"
+        type: string
+        enum: [level_set, distance]
+        default: level_set
+      thickness_over_d:
+        description: shell thickness in particle diameters (the paper uses 4)
+        unit: "1"
+        type: number
+        minimum: 1
+        maximum: 10
+        default: 4
+      side:
+        description: which side of the shell holds the powder (negative = central chamber of Schwarz-P)
+        unit: "-"
+        type: string
+        enum: [negative, positive]
+        default: negative
+  material:
+    description: contact law parameters (SPEC section 2); the same for powder-powder and powder-shell
+    unit: "-"
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      young:
+        description: Young's modulus E (softened on purpose)
+        unit: Pa
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1.0e+12
+        default: 2.11e+06
+      poisson:
+        description: Poisson ratio
+        unit: "1"
+        type: number
+        minimum: 0
+        exclusiveMaximum: 0.5
+        default: 0.3
+      restitution:
+        description: coefficient of restitution e
+        unit: "1"
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+        default: 0.64
+      friction:
+        description: sliding friction coefficient mu
+        unit: "1"
+        type: number
+        minimum: 0
+        maximum: 10
+        default: 0.5
+  run:
+    description: length, clock and numerics of each discharge run
+    unit: "-"
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      time_unit:
+        description: unit of run.duration and run.sample_interval (s, or t_star = t / sqrt(2L/g))
+        unit: "-"
+        type: string
+        enum: [s, t_star]
+        default: s
+      duration:
+        description: simulated time of each run, in run.time_unit
+        unit: s or 1
+        type: number
+        exclusiveMinimum: 0
+        maximum: 100
+        default: 0.25
+      sample_interval:
+        description: retention sampling interval, in run.time_unit
+        unit: s or 1
+        type: number
+        exclusiveMinimum: 0
+        maximum: 100
+        default: 0.005
+      dt:
+        description: DEM time step
+        unit: s
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1.0e-04
+        default: 1.0e-06
+      threads:
+        description: Numba threads per discharge run (the rule's threads)
+        unit: "1"
+        type: integer
+        minimum: 1
+        maximum: 256
+        default: 1
+      max_overlap_over_d:
+        description: stability limit; the engine stops with an error if an overlap exceeds this
+        unit: "1"
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+        default: 0.15
+      progress_interval:
+        description: wall-clock interval between progress lines in the log
+        unit: s
+        type: number
+        exclusiveMinimum: 0
+        maximum: 86400
+        default: 30
+      expected_particle_steps_per_s:
+        description: throughput assumed per thread to size the runtime resource of a discharge job
+        unit: s-1
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1.0e+10
+        default: 2.0e+06
+  early_stop:
+    description: >
+      stop a run once nothing more will happen: the cell is empty, or no particle has left
+      for window_t_star and the kinetic energy is negligible; the remaining samples are filled
+      with the final state and flagged arrested
+    unit: "-"
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      enabled:
+        description: stop early when the cell is empty or arrested
+        unit: "-"
+        type: boolean
+        default: true
+      window_t_star:
+        description: no exit for this long (in t*) counts as arrested if the kinetic energy is also negligible
+        unit: "1"
+        type: number
+        exclusiveMinimum: 0
+        maximum: 100
+        default: 0.5
+      kinetic_energy_ratio:
+        description: negligible kinetic energy, per particle inside, as a fraction of m g d
+        unit: "1"
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1000
+        default: 0.01
+  snapshots_t_star:
+    description: normalised times t* of the kinematics snapshots and contact histograms (the paper's)
+    unit: "1"
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items:
+      type: number
+      minimum: 0
+      maximum: 100
+    default: [0.165, 0.825, 1.49, 2.15, 2.81, 3.47]
+  histograms:
+    description: fixed bins of the contact histograms (counts; beyond the last edge counted as overflow)
+    unit: "-"
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      overlap_max_over_d:
+        description: upper edge of the overlap histogram, delta / d
+        unit: "1"
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+        default: 0.05
+      overlap_bins:
+        description: number of equal-width overlap bins from 0
+        unit: "1"
+        type: integer
+        minimum: 1
+        maximum: 10000
+        default: 100
+      force_max_over_weight:
+        description: upper edge of the contact force histogram, |F| / F_g
+        unit: "1"
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1.0e+07
+        default: 1000
+      force_bins:
+        description: number of equal-width contact force bins from 0
+        unit: "1"
+        type: integer
+        minimum: 1
+        maximum: 10000
+        default: 100
+  figures:
+    description: which runs get the per-run figures (kinematics and contact histograms)
+    unit: "-"
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      detail_geometries:
+        description: geometries drawn in kinematics_* and contact_histograms_* figures (empty = all)
+        unit: "-"
+        type: array
+        uniqueItems: true
+        items:
+          type: string
+          enum: [schwarz_p, gyroid, diamond, iwp, frd, i2y]
+        default: []
+      detail_k_c:
+        description: k_c values drawn in kinematics_* and contact_histograms_* figures (empty = all)
+        unit: kJ m-3
+        type: array
+        uniqueItems: true
+        items:
+          type: number
+          minimum: 0
+          maximum: 200
+        default: []

@@ -1,0 +1,22 @@
+"""Snakemake adapter: one discharge run (tpmsflow.discharge.run_discharge) -> results/runs/*.nc."""
+
+import time
+
+import xarray as xr
+
+from tpmsflow import io
+from tpmsflow.discharge import run_discharge
+
+with open(snakemake.log[0], "w", buffering=1) as log_file:
+
+    def log(line):
+        log_file.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {line}\n")
+
+    settings = dict(snakemake.params.settings, threads=snakemake.threads)
+    with xr.open_dataset(snakemake.input.cell) as cell:
+        cell = cell.load()
+    ds = run_discharge(
+        cell, settings, snakemake.params.k_c, log=log, config=dict(snakemake.params.run_config, threads=snakemake.threads)
+    )
+    io.write_netcdf(ds, snakemake.output[0])
+    log(f"wrote {snakemake.output[0]}")

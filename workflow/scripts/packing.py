@@ -1,0 +1,16 @@
+"""Snakemake adapter: one random packing of the cube (tpmsflow.packing.make_packing)."""
+
+import logging
+import time
+
+from tpmsflow import packing
+
+logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, format="%(asctime)s %(message)s")
+log = logging.getLogger("packing")
+
+p = snakemake.params
+t0 = time.perf_counter()
+log.info("packing L = %g m, d = %g m, phi = %g, seed = %d", p.L, p.d, p.phi, p.seed)
+ds = packing.make_packing(p.L, p.d, p.phi, p.seed)
+packing.save_packing(ds, snakemake.output[0])
+log.info("%d particles, phi measured %s, %.1f s", ds.sizes["particle"], ds.attrs.get("phi_measured"), time.perf_counter() - t0)
