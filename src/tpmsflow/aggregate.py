@@ -130,8 +130,6 @@ def aggregate_kinematics(paths: Iterable, geometries: Sequence[str] | None = Non
     for name in ("overlap_bin_bounds", "force_bin_bounds"):
         ds[name] = runs[0][name].reset_coords(drop=True)
     variables.annotate(ds)
-    for name in ("overlap_bin", "force_bin"):
-        ds[name].attrs["bounds"] = f"{name}_bounds"
     ds.attrs = io.provenance_attrs(
         "tpmsflow kinematics and contact statistics at the snapshot times",
         n_runs=len(runs),

@@ -236,8 +236,6 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
     ds["arrested_t_star"] = stop_step * dt / T if stop_step is not None else np.nan
     variables.annotate(ds)
     ds["arrested"].attrs.update(flag_values=np.array([0, 1], np.int8), flag_meanings="simulated filled_with_final_state")
-    ds["overlap_bin"].attrs["bounds"] = "overlap_bin_bounds"
-    ds["force_bin"].attrs["bounds"] = "force_bin_bounds"
     ds.attrs = io.provenance_attrs(
         f"tpmsflow discharge run: {cell.attrs.get('geometry', '?')}, k_c = {k_c:g} J m-3",
         package_version=__version__,
