@@ -118,7 +118,7 @@ def plot_kinematics(ds: xr.Dataset, geometry: str, k_c: float, seed: int | None 
     fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol + 0.8, 3.2 * nrow), squeeze=False,
                              constrained_layout=True, sharex=True, sharey=True)
     d = float(ds["d"].values)
-    size = (72.0 * 3.0 * d / L) ** 2 * 30  # marker area ~ particle size on a ~3 inch panel
+    size = (72.0 * 2.6 * d / L) ** 2  # marker diameter [pt] ~ particle diameter on a ~2.6 inch wide panel
     sx, sz = run["shell_slab_x"].values, run["shell_slab_z"].values
     keep = np.isfinite(sx)
     sc = None

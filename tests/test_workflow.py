@@ -1,0 +1,218 @@
+"""The Snakemake workflow end to end on the tiny .test config, in a scratch working directory.
+
+Checks: dry run and lint clean; the whole chain runs and its NetCDF products say what they should;
+a rerun does nothing; deleting one run re-runs only it (and what is downstream of it); changing one
+k_c touches only its jobs; a killed discharge job leaves no file that looks complete.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+import yaml
+
+from tpmsflow import variables
+
+ROOT = Path(__file__).resolve().parents[1]
+TEST_CONFIG = ROOT / ".test" / "config.yaml"
+
+
+def snakemake(*args, workdir=None, configfile=TEST_CONFIG, timeout=900, check=True):
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--cores", "2"]
+    if configfile is not None:
+        cmd += ["--configfile", str(configfile)]
+    if workdir is not None:
+        cmd += ["--directory", str(workdir)]
+    proc = subprocess.run(cmd + list(args), capture_output=True, text=True, cwd=ROOT, timeout=timeout)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"snakemake {' '.join(args)} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
+    return proc
+
+
+def job_counts(dry_run_output: str) -> dict[str, int]:
+    """Rule -> job count from the 'Job stats' table of a dry run."""
+    counts = {}
+    block = dry_run_output.split("Job stats:", 1)
+    if len(block) < 2:
+        return counts
+    for line in block[1].splitlines()[3:]:
+        m = re.match(r"^(\w+)\s+(\d+)\s*$", line)
+        if not m:
+            break
+        counts[m.group(1)] = int(m.group(2))
+    counts.pop("total", None)
+    return counts
+
+
+def test_dry_run_default_config():
+    proc = snakemake("-n", configfile=None)
+    counts = job_counts(proc.stdout + proc.stderr)
+    assert counts.get("discharge", 0) >= 4 and counts.get("figure_retention_vs_kc") == 1
+
+
+def test_dry_run_paper_config(tmp_path):
+    proc = snakemake("-n", workdir=tmp_path, configfile=ROOT / "config" / "paper.yaml")
+    counts = job_counts(proc.stdout + proc.stderr)
+    assert counts["discharge"] == 66 and counts["carve"] == 6 and counts["packing"] == 1
+
+
+def test_lint_clean():
+    proc = snakemake("--lint", configfile=None)
+    assert "Congratulations, your workflow is in a good condition" in proc.stdout + proc.stderr
+
+
+def test_snakefmt_clean():
+    snakefmt = shutil.which("snakefmt")
+    if snakefmt is None:
+        pytest.skip("snakefmt not installed (pip install -e '.[dev]')")
+    proc = subprocess.run([snakefmt, "--check", "Snakefile", "workflow/rules"], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    """The .test sweep, run once in a scratch directory."""
+    wd = tmp_path_factory.mktemp("sweep")
+    t0 = time.perf_counter()
+    snakemake(workdir=wd)
+    print(f".test sweep: {time.perf_counter() - t0:.1f} s")
+    return wd
+
+
+def test_sweep_products(sweep):
+    cfg = yaml.safe_load(TEST_CONFIG.read_text())
+    with xr.open_dataset(sweep / "results" / "retention.nc") as ret:
+        assert ret["retention"].dims == ("geometry", "k_c", "seed", "t_star")
+        assert list(ret["geometry"].values) == cfg["geometries"]
+        np.testing.assert_allclose(ret["k_c"].values, np.array(cfg["k_c"]) * 1e3)
+        assert ret["k_c"].attrs["units"] == "J m-3"
+        assert ret["time"].attrs["units"] == "s" and ret["t_star"].attrs["units"] == "1"
+        r = ret["retention"].values
+        np.testing.assert_array_equal(r[..., 0], 1.0)
+        assert np.all(np.diff(r, axis=-1) <= 0), "retention increased"
+        assert np.all((r >= 0) & (r <= 1))
+        for name in ("final_retention", "t50_star", "t10_star"):
+            assert f"{name}_mean" in ret and f"{name}_std" in ret
+        assert not variables.missing_metadata(ret)
+        for key in ("Conventions", "title", "source", "history", "references"):
+            assert ret.attrs[key]
+    with xr.open_dataset(sweep / "results" / "kinematics.nc") as kin:
+        assert kin.sizes["snapshot"] == len(cfg["snapshots_t_star"])
+        assert kin["slab_vz"].attrs["units"] == "m s-1"
+        assert int(kin["n_contacts"].min()) > 0
+        assert not variables.missing_metadata(kin)
+
+
+def test_run_files_conserve_mass(sweep):
+    runs = sorted((sweep / "results" / "runs").glob("*.nc"))
+    assert len(runs) == 4
+    for p in runs:
+        with xr.open_dataset(p) as ds:
+            n0 = int(ds["n_powder_initial"])
+            assert n0 > 0
+            np.testing.assert_array_equal(ds["n_inside"] + ds["n_evacuated"], n0)
+            np.testing.assert_array_equal(ds["exits"].sum("face"), ds["n_evacuated"])
+            np.testing.assert_allclose(ds["retention"], ds["n_inside"] / n0)
+            for key in ("config", "numba_version", "numpy_version", "git_revision", "n_threads", "wall_time_s",
+                        "particle_steps_per_s"):
+                assert key in ds.attrs, key
+            assert not variables.missing_metadata(ds)
+
+
+def test_figures_exist(sweep):
+    figs = sweep / "results" / "figures"
+    names = {p.name for p in figs.iterdir()}
+    for stem in ("retention_vs_time_schwarz_p", "retention_vs_time_gyroid", "retention_by_geometry_kc0",
+                 "retention_by_geometry_kc35", "retention_vs_kc", "kinematics_gyroid_kc35",
+                 "contact_histograms_schwarz_p_kc0"):
+        for ext in ("png", "pdf"):
+            assert f"{stem}.{ext}" in names
+            assert (figs / f"{stem}.{ext}").stat().st_size > 1000
+
+
+def test_logs_and_benchmarks(sweep):
+    log = next((sweep / "logs" / "discharge").glob("*.log")).read_text()
+    assert "retention" in log and "particle-steps/s" in log and "ETA" in log
+    assert list((sweep / "benchmarks" / "discharge").glob("*.tsv"))
+
+
+def test_rerun_does_nothing(sweep):
+    proc = snakemake("-n", workdir=sweep)
+    assert "Nothing to be done" in proc.stdout + proc.stderr
+
+
+def test_deleting_one_run_reruns_only_it(sweep):
+    victim = sweep / "results" / "runs" / "gyroid_kc35_L12_seed1.nc"
+    victim.unlink()
+    counts = job_counts(snakemake("-n", workdir=sweep).stdout)
+    assert counts["discharge"] == 1
+    assert "packing" not in counts and "carve" not in counts
+    assert counts["aggregate_retention"] == 1 and counts["aggregate_kinematics"] == 1
+    snakemake(workdir=sweep)
+    assert victim.exists()
+    assert "Nothing to be done" in snakemake("-n", workdir=sweep).stdout
+
+
+def test_changing_one_kc_touches_only_its_jobs(sweep, tmp_path):
+    cfg = yaml.safe_load(TEST_CONFIG.read_text())
+    cfg["k_c"] = [0, 30]
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump(cfg))
+    counts = job_counts(snakemake("-n", workdir=sweep, configfile=changed).stdout)
+    assert counts["discharge"] == len(cfg["geometries"])
+    assert "packing" not in counts and "carve" not in counts
+
+
+def test_threads_change_reruns_nothing(sweep, tmp_path):
+    cfg = yaml.safe_load(TEST_CONFIG.read_text())
+    cfg["run"]["threads"] = 2
+    changed = tmp_path / "threads.yaml"
+    changed.write_text(yaml.safe_dump(cfg))
+    out = snakemake("-n", workdir=sweep, configfile=changed).stdout
+    assert "Nothing to be done" in out, out
+
+
+def test_killed_discharge_leaves_nothing_complete(tmp_path):
+    cfg = yaml.safe_load(TEST_CONFIG.read_text())
+    cfg["geometries"] = ["schwarz_p"]
+    cfg["k_c"] = [0]
+    cfg["run"].update(duration=3.0, progress_interval=0.5)
+    long_cfg = tmp_path / "long.yaml"
+    long_cfg.write_text(yaml.safe_dump(cfg))
+    wd = tmp_path / "wd"
+    target = "results/runs/schwarz_p_kc0_L12_seed1.nc"
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--cores", "1", "--configfile",
+           str(long_cfg), "--directory", str(wd), target]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    log = wd / "logs" / "discharge" / "schwarz_p_kc0_L12_seed1.log"
+    try:
+        deadline = time.monotonic() + 600
+        while time.monotonic() < deadline:
+            if log.exists() and log.read_text().count("t* =") >= 2:
+                break
+            if proc.poll() is not None:
+                pytest.fail("snakemake finished before it could be interrupted")
+            time.sleep(0.5)
+        else:
+            pytest.fail("discharge never reported progress")
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # snakemake and its job, nothing gets to clean up
+        proc.wait()
+    runs = wd / "results" / "runs"
+    visible = [p.name for p in runs.iterdir() if not p.name.startswith(".")] if runs.exists() else []
+    assert visible == [], f"a killed job left {visible}"
+    # the next invocation (after removing the dead process's lock) runs the job again and completes it
+    snakemake("--unlock", workdir=wd, configfile=long_cfg)
+    snakemake(target, workdir=wd, configfile=long_cfg, timeout=900)
+    with xr.open_dataset(wd / target) as ds:
+        assert ds["retention"].values[0] == 1.0
