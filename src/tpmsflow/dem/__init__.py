@@ -1,0 +1,13 @@
+"""Numba DEM engine: Hertz-Mindlin with tangential history + SJKR cohesion (SPEC §3).
+
+Layers (each depends only on those above it): ``constants`` -> ``state`` -> ``neighbors``
+-> ``contact`` -> ``integrate`` -> ``observe`` -> ``run``.
+"""
+
+from .constants import FACES, FREE, FROZEN
+from .contact import Material, damping_beta, lens_area, pair_coefficients
+from .run import Simulation, StabilityError
+from .state import State, make_state
+
+__all__ = ["FACES", "FREE", "FROZEN", "Material", "Simulation", "StabilityError", "State",
+           "damping_beta", "lens_area", "make_state", "pair_coefficients"]

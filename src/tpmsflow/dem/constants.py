@@ -1,0 +1,33 @@
+"""Dtypes, particle kinds and flags of the DEM engine, in one place (numba_celltree style)."""
+
+import numpy as np
+
+#: floating dtype of every state array (no float32 anywhere in the integrator)
+FLOAT = np.float64
+#: dtype of particle ids and CSR offsets
+INDEX = np.int64
+#: dtype of neighbour indices inside the CSR lists
+NBR = np.int32
+
+#: particle kinds
+FREE = 0
+FROZEN = 1
+KIND_NAMES = {FREE: "free", FROZEN: "frozen"}
+
+#: exit faces, in the order of ``exit_face`` codes
+FACES = ("-x", "+x", "-y", "+y", "-z", "+z")
+NO_EXIT = -1
+
+#: default neighbour skin, as a fraction of the largest particle diameter [1]
+DEFAULT_SKIN_OVER_D = 0.15
+#: default stability-guard overlap limit, as a fraction of the pair's mean diameter [1]
+DEFAULT_MAX_OVERLAP = 0.15
+
+#: number of fixed chunks for the drift kernel's max reductions; fixed (not the thread count)
+#: so that the reduction does not depend on how many threads run it
+N_CHUNKS = 64
+
+#: status codes returned by the numba time loop
+STATUS_DONE = 0
+STATUS_REBUILD = 1
+STATUS_STEP_GUARD = 2

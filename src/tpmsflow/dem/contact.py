@@ -1,0 +1,179 @@
+"""Contact law: Hertz + Mindlin tangential spring with history + SJKR cohesion (SPEC §3).
+
+This is what LIGGGHTS computes for ``pair_style gran model hertz tangential history cohesion
+sjkr`` with its defaults (no force clamp, cohesion excluded from the Coulomb limit). The pair
+kernel is a small ``inline="always"`` function; the drivers that loop over particles live in
+:mod:`tpmsflow.dem.integrate`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .constants import FLOAT
+
+#: layout of a pair-coefficient row (see :func:`pair_coefficients`)
+P_YSTAR, P_GSTAR, P_BETA, P_MU, P_KC = range(5)
+N_PAIR_COEF = 5
+
+
+@dataclass(frozen=True)
+class Material:
+    """Contact material of one particle kind.
+
+    Parameters
+    ----------
+    young : Young's modulus [Pa], > 0
+    poisson : Poisson ratio [1], in (-1, 0.5]
+    restitution : coefficient of restitution e [1], in (0, 1]
+    friction : sliding friction coefficient mu [1], >= 0
+    cohesion : SJKR cohesion energy density k_c [J m-3], >= 0
+    """
+
+    young: float = 2.11e6
+    poisson: float = 0.3
+    restitution: float = 0.64
+    friction: float = 0.5
+    cohesion: float = 0.0
+
+    def __post_init__(self):
+        checks = [
+            ("young", self.young, self.young > 0, "> 0 Pa"),
+            ("poisson", self.poisson, -1.0 < self.poisson <= 0.5, "in (-1, 0.5]"),
+            ("restitution", self.restitution, 0.0 < self.restitution <= 1.0, "in (0, 1]"),
+            ("friction", self.friction, self.friction >= 0, ">= 0"),
+            ("cohesion", self.cohesion, self.cohesion >= 0, ">= 0 J m-3"),
+        ]
+        for name, value, ok, allowed in checks:
+            if not (np.isfinite(value) and ok):
+                raise ValueError(f"Material.{name} = {value!r} is out of range: must be {allowed}")
+
+
+def damping_beta(e: float) -> float:
+    """beta = ln e / sqrt(ln^2 e + pi^2) [1] (negative; 0 for e = 1)."""
+    le = math.log(e)
+    return le / math.sqrt(le * le + math.pi * math.pi)
+
+
+def pair_coefficients(mi: Material, mj: Material) -> np.ndarray:
+    """Coefficients of one pair type: [E*, G*, -2 sqrt(5/6) beta, mu, k_c].
+
+    E* [Pa], G* [Pa], beta coefficient [1] (>= 0), mu [1], k_c [J m-3]. Restitution, friction
+    and cohesion of a mixed pair are taken as the mean of the two kinds' values (identical
+    kinds give the kind's value; LIGGGHTS takes per-pair values from its input deck).
+    """
+    ystar = 1.0 / ((1 - mi.poisson**2) / mi.young + (1 - mj.poisson**2) / mj.young)
+    gstar = 1.0 / (2 * (2 - mi.poisson) * (1 + mi.poisson) / mi.young
+                   + 2 * (2 - mj.poisson) * (1 + mj.poisson) / mj.young)
+    e = 0.5 * (mi.restitution + mj.restitution)
+    row = np.empty(N_PAIR_COEF, dtype=FLOAT)
+    row[P_YSTAR] = ystar
+    row[P_GSTAR] = gstar
+    row[P_BETA] = -2.0 * math.sqrt(5.0 / 6.0) * damping_beta(e)
+    row[P_MU] = 0.5 * (mi.friction + mj.friction)
+    row[P_KC] = 0.5 * (mi.cohesion + mj.cohesion)
+    return row
+
+
+@njit(inline="always", cache=True)
+def pair_force(dx, dy, dz, r2, ri, rj, ms,
+               vrx, vry, vrz, wix, wiy, wiz, wjx, wjy, wjz,
+               hist, k, ystar, gstar, bcoef, mu, kc, dt):
+    """Force and torque on particle i from a contact with j, updating the spring ``hist[k]``.
+
+    ``d = x_i - x_j`` [m] with ``r2 = |d|^2`` [m2] and ``r2 < (ri + rj)^2`` (caller checks);
+    ``ms`` effective mass [kg]; ``vr = v_i - v_j`` [m s-1]; ``w_i``, ``w_j`` [rad s-1].
+    Every expression is written symmetric in (i, j) so that the force evaluated from j's side
+    (full neighbour list) is the exact negative: Newton's third law holds bitwise.
+
+    Returns (fx, fy, fz, tx, ty, tz, delta, fn_total, f_total): force on i [N], torque on i
+    [N m], overlap [m], signed normal force incl. cohesion [N], |F| [N].
+    """
+    r = math.sqrt(r2)
+    rinv = 1.0 / r
+    nx = dx * rinv
+    ny = dy * rinv
+    nz = dz * rinv
+    cut = ri + rj
+    delta = cut - r
+    rstar = ri * rj / cut
+    sqrd = math.sqrt(rstar * delta)
+    sn = 2.0 * ystar * sqrd
+    kn = (4.0 / 3.0) * ystar * sqrd
+    kt = 8.0 * gstar * sqrd
+    gamman = bcoef * math.sqrt(sn * ms)
+    gammat = bcoef * math.sqrt(kt * ms)
+    # normal relative velocity (half-step velocities, as LAMMPS/LIGGGHTS)
+    vn = vrx * nx + vry * ny + vrz * nz
+    fn = kn * delta - gamman * vn  # Hertz + damping, may be attractive (no clamp)
+    # relative tangential velocity at the contact point: lever arms c = R - delta/2
+    ci = ri - 0.5 * delta
+    cj = rj - 0.5 * delta
+    sx = ci * wix + cj * wjx
+    sy = ci * wiy + cj * wjy
+    sz = ci * wiz + cj * wjz
+    vtx = vrx - vn * nx + (ny * sz - nz * sy)
+    vty = vry - vn * ny + (nz * sx - nx * sz)
+    vtz = vrz - vn * nz + (nx * sy - ny * sx)
+    # tangential spring: integrate, then project onto the tangent plane
+    hx = hist[k, 0] + vtx * dt
+    hy = hist[k, 1] + vty * dt
+    hz = hist[k, 2] + vtz * dt
+    rsht = hx * nx + hy * ny + hz * nz
+    hx -= rsht * nx
+    hy -= rsht * ny
+    hz -= rsht * nz
+    ftx = -kt * hx
+    fty = -kt * hy
+    ftz = -kt * hz
+    shrmag = math.sqrt(hx * hx + hy * hy + hz * hz)
+    ft_shear = kt * shrmag
+    ft_fric = mu * abs(fn)  # cohesion excluded from the limit (LIGGGHTS default)
+    if ft_shear > ft_fric:
+        if shrmag != 0.0:
+            ratio = ft_fric / ft_shear
+            ftx *= ratio
+            fty *= ratio
+            ftz *= ratio
+            hx = -ftx / kt
+            hy = -fty / kt
+            hz = -ftz / kt
+        else:
+            ftx = 0.0
+            fty = 0.0
+            ftz = 0.0
+    else:
+        ftx -= gammat * vtx
+        fty -= gammat * vty
+        ftz -= gammat * vtz
+    hist[k, 0] = hx
+    hist[k, 1] = hy
+    hist[k, 2] = hz
+    # SJKR cohesion: k_c times the exact lens area, written symmetric in (ri, rj)
+    if kc > 0.0:
+        dr = ri - rj
+        area = -0.25 * math.pi * (r - cut) * (r + cut) * (r2 - dr * dr) / r2
+        fn -= kc * area
+    fx = fn * nx + ftx
+    fy = fn * ny + fty
+    fz = fn * nz + ftz
+    # torque on i: -c_i n x F_t
+    tx = -ci * (ny * ftz - nz * fty)
+    ty = -ci * (nz * ftx - nx * ftz)
+    tz = -ci * (nx * fty - ny * ftx)
+    ftot = math.sqrt(fx * fx + fy * fy + fz * fz)
+    return fx, fy, fz, tx, ty, tz, delta, fn, ftot
+
+
+def lens_area(r, ri, rj):
+    """Area [m2] of the circle where spheres of radii ri, rj [m] at distance r [m] intersect."""
+    return -0.25 * np.pi * (r - ri - rj) * (r + ri - rj) * (r - ri + rj) * (r + ri + rj) / r**2
+
+
+def hertz_energy(delta, rstar, ystar):
+    """Elastic energy [J] stored in a Hertz contact of overlap delta [m]: (8/15) E* sqrt(R*) delta^2.5."""
+    return (8.0 / 15.0) * ystar * np.sqrt(rstar) * np.asarray(delta) ** 2.5

@@ -1,0 +1,222 @@
+"""Velocity Verlet as LAMMPS/LIGGGHTS ``fix nve/sphere`` does it, and the force driver.
+
+One step: half kick + drift (:func:`initial_integrate`), neighbour check/rebuild, forces from
+the new positions and the half-step velocities (:func:`compute_forces`), half kick
+(:func:`final_integrate`). Only free particles are ever integrated; frozen ones only appear as
+partners in ``compute_forces``.
+
+Threading: every kernel is a ``prange`` over free particles in which iteration i writes only
+row i (full neighbour lists), so there are no races and no atomics, and the result does not
+depend on the number of threads. Max reductions run over ``N_CHUNKS`` fixed chunks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .constants import N_CHUNKS, NO_EXIT, STATUS_DONE, STATUS_REBUILD, STATUS_STEP_GUARD
+from .contact import P_BETA, P_GSTAR, P_KC, P_MU, P_YSTAR, pair_force
+
+
+@njit(parallel=True, cache=True)
+def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
+                   xw, radw,
+                   offf, nbf, histf, offw, nbw, histw,
+                   pff, pfw, gx, gy, gz, dt, record, recf, recw):
+    """Forces f [N] and torques t [N m] on the n free particles; ``ovl[i] = max delta/(r_i+r_j)``.
+
+    When ``record`` is true, ``recf[k]``/``recw[k]`` get (delta [m], normal force [N], |F| [N])
+    of list entry k (delta = 0 for entries not in contact).
+    """
+    yff, gff, bff, mff, kff = pff[P_YSTAR], pff[P_GSTAR], pff[P_BETA], pff[P_MU], pff[P_KC]
+    yfw, gfw, bfw, mfw, kfw = pfw[P_YSTAR], pfw[P_GSTAR], pfw[P_BETA], pfw[P_MU], pfw[P_KC]
+    for i in prange(n):
+        xi0 = x[i, 0]
+        xi1 = x[i, 1]
+        xi2 = x[i, 2]
+        ri = rad[i]
+        mi = mass[i]
+        fx = mi * gx
+        fy = mi * gy
+        fz = mi * gz
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
+        omax = 0.0
+        for k in range(offf[i], offf[i + 1]):
+            j = nbf[k]
+            dx = xi0 - x[j, 0]
+            dy = xi1 - x[j, 1]
+            dz = xi2 - x[j, 2]
+            r2 = dx * dx + dy * dy + dz * dz
+            cut = ri + rad[j]
+            if r2 >= cut * cut:
+                # contact open: spring zeroed (written only when needed, saves stores)
+                if histf[k, 0] != 0.0 or histf[k, 1] != 0.0 or histf[k, 2] != 0.0:
+                    histf[k, 0] = 0.0
+                    histf[k, 1] = 0.0
+                    histf[k, 2] = 0.0
+                if record:
+                    recf[k, 0] = 0.0
+                    recf[k, 1] = 0.0
+                    recf[k, 2] = 0.0
+                continue
+            mj = mass[j]
+            ms = mi * mj / (mi + mj)
+            cfx, cfy, cfz, ctx, cty, ctz, delta, fn, ftot = pair_force(
+                dx, dy, dz, r2, ri, rad[j], ms,
+                v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
+                w[i, 0], w[i, 1], w[i, 2], w[j, 0], w[j, 1], w[j, 2],
+                histf, k, yff, gff, bff, mff, kff, dt)
+            fx += cfx
+            fy += cfy
+            fz += cfz
+            tx += ctx
+            ty += cty
+            tz += ctz
+            o = delta / cut
+            if o > omax:
+                omax = o
+            if record:
+                recf[k, 0] = delta
+                recf[k, 1] = fn
+                recf[k, 2] = ftot
+        for k in range(offw[i], offw[i + 1]):
+            j = nbw[k]
+            dx = xi0 - xw[j, 0]
+            dy = xi1 - xw[j, 1]
+            dz = xi2 - xw[j, 2]
+            r2 = dx * dx + dy * dy + dz * dz
+            cut = ri + radw[j]
+            if r2 >= cut * cut:
+                if histw[k, 0] != 0.0 or histw[k, 1] != 0.0 or histw[k, 2] != 0.0:
+                    histw[k, 0] = 0.0
+                    histw[k, 1] = 0.0
+                    histw[k, 2] = 0.0
+                if record:
+                    recw[k, 0] = 0.0
+                    recw[k, 1] = 0.0
+                    recw[k, 2] = 0.0
+                continue
+            # a frozen partner is infinitely heavy: m* = m_i
+            cfx, cfy, cfz, ctx, cty, ctz, delta, fn, ftot = pair_force(
+                dx, dy, dz, r2, ri, radw[j], mi,
+                v[i, 0], v[i, 1], v[i, 2],
+                w[i, 0], w[i, 1], w[i, 2], 0.0, 0.0, 0.0,
+                histw, k, yfw, gfw, bfw, mfw, kfw, dt)
+            fx += cfx
+            fy += cfy
+            fz += cfz
+            tx += ctx
+            ty += cty
+            tz += ctz
+            o = delta / cut
+            if o > omax:
+                omax = o
+            if record:
+                recw[k, 0] = delta
+                recw[k, 1] = fn
+                recw[k, 2] = ftot
+        f[i, 0] = fx
+        f[i, 1] = fy
+        f[i, 2] = fz
+        t[i, 0] = tx
+        t[i, 1] = ty
+        t[i, 2] = tz
+        ovl[i] = omax
+
+
+@njit(parallel=True, cache=True)
+def initial_integrate(n, x, v, w, f, t, rad, mass, x0, dt, step, lo, hi,
+                      exit_step, exit_face, chunk_max):
+    """Half kick + drift; flags free particles whose centre left the box [lo, hi].
+
+    chunk_max[c] = (max |x - x0|^2 since the last build, max |dt v|^2 this step) over chunk c
+    (non-finite values count as +inf so that they trigger the rebuild and its guard).
+    """
+    half = 0.5 * dt
+    size = (n + N_CHUNKS - 1) // N_CHUNKS
+    for c in prange(N_CHUNKS):
+        dmax = 0.0
+        smax = 0.0
+        for i in range(c * size, min(n, (c + 1) * size)):
+            hm = half / mass[i]
+            hi_ = half / (0.4 * mass[i] * rad[i] * rad[i])
+            for a in range(3):
+                v[i, a] += hm * f[i, a]
+                w[i, a] += hi_ * t[i, a]
+                x[i, a] += dt * v[i, a]
+            d2 = 0.0
+            s2 = 0.0
+            for a in range(3):
+                dd = x[i, a] - x0[i, a]
+                d2 += dd * dd
+                ss = dt * v[i, a]
+                s2 += ss * ss
+            if not (d2 < np.inf and s2 < np.inf):
+                d2 = np.inf
+                s2 = np.inf
+            if d2 > dmax:
+                dmax = d2
+            if s2 > smax:
+                smax = s2
+            if exit_step[i] == NO_EXIT:
+                # face code 2a (below lo) / 2a+1 (above hi) of the largest excursion
+                best = 0.0
+                face = -1
+                for a in range(3):
+                    e_lo = lo[a] - x[i, a]
+                    e_hi = x[i, a] - hi[a]
+                    if e_lo > best:
+                        best = e_lo
+                        face = 2 * a
+                    if e_hi > best:
+                        best = e_hi
+                        face = 2 * a + 1
+                if face >= 0:
+                    exit_step[i] = step
+                    exit_face[i] = face
+        chunk_max[c, 0] = dmax
+        chunk_max[c, 1] = smax
+
+
+@njit(parallel=True, cache=True)
+def final_integrate(n, v, w, f, t, rad, mass, dt):
+    """Second half kick."""
+    half = 0.5 * dt
+    for i in prange(n):
+        hm = half / mass[i]
+        hi_ = half / (0.4 * mass[i] * rad[i] * rad[i])
+        for a in range(3):
+            v[i, a] += hm * f[i, a]
+            w[i, a] += hi_ * t[i, a]
+
+
+@njit(cache=True)
+def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, x0, lo, hi, exit_step, exit_face,
+            chunk_max, xw, radw, offf, nbf, histf, offw, nbw, histw, pff, pfw,
+            gx, gy, gz, dt, rebuild_d2, guard_s2, recf, recw):
+    """Run up to ``nsteps`` whole steps without leaving compiled code.
+
+    Returns (steps started, status). On ``STATUS_REBUILD`` / ``STATUS_STEP_GUARD`` the last
+    step stopped after its drift: the caller rebuilds (or raises), then computes forces and
+    the final half kick of that step itself.
+    """
+    for s in range(nsteps):
+        step = step0 + s + 1
+        initial_integrate(n, x, v, w, f, t, rad, mass, x0, dt, step, lo, hi,
+                          exit_step, exit_face, chunk_max)
+        dmax = 0.0
+        smax = 0.0
+        for c in range(chunk_max.shape[0]):
+            dmax = max(dmax, chunk_max[c, 0])
+            smax = max(smax, chunk_max[c, 1])
+        if smax > guard_s2:
+            return s + 1, STATUS_STEP_GUARD
+        if dmax > rebuild_d2:
+            return s + 1, STATUS_REBUILD
+        compute_forces(n, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, histf,
+                       offw, nbw, histw, pff, pfw, gx, gy, gz, dt, False, recf, recw)
+        final_integrate(n, v, w, f, t, rad, mass, dt)
+    return nsteps, STATUS_DONE

@@ -1,0 +1,192 @@
+"""Neighbour search: a uniform cell grid plus a Verlet skin, CSR neighbour lists.
+
+Free particles keep two full lists (every free particle lists all its neighbours, so each
+thread writes only its own particle: race-free, deterministic, and bitwise independent of the
+thread count): free-free (``nbf``) and free-frozen (``nbw``). Frozen particles are binned once
+into their own grid at set-up; frozen-frozen pairs never appear.
+
+The grid covers the box plus a margin; particles outside it are clamped into the edge cells,
+which is safe because clamping never increases the index distance between two particles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from .constants import FLOAT, INDEX, NBR
+
+
+@dataclass
+class Grid:
+    """Uniform cell grid. ``lo`` [m], ``h`` cell edge [m] (>= largest cut-off), ``nc`` cells per axis."""
+
+    lo: np.ndarray
+    h: float
+    nc: np.ndarray
+
+    @classmethod
+    def covering(cls, lo, hi, cutoff: float, margin: float) -> "Grid":
+        lo = np.asarray(lo, FLOAT) - margin
+        hi = np.asarray(hi, FLOAT) + margin
+        nc = np.maximum(1, np.floor((hi - lo) / cutoff).astype(INDEX))
+        h = float(np.max((hi - lo) / nc))
+        nc = np.maximum(1, np.ceil((hi - lo) / h).astype(INDEX))
+        return cls(lo=lo, h=h, nc=nc)
+
+
+@njit(cache=True)
+def cell_of(x, lo, h, nc, out):
+    """Linear cell index of every row of x (clamped to the grid)."""
+    n = x.shape[0]
+    for i in range(n):
+        c = 0
+        for a in range(2, -1, -1):
+            ia = int(np.floor((x[i, a] - lo[a]) / h))
+            if ia < 0:
+                ia = 0
+            elif ia >= nc[a]:
+                ia = nc[a] - 1
+            c = c * nc[a] + ia
+        out[i] = c
+
+
+@njit(cache=True)
+def counting_sort(cells, keep, ncell):
+    """Stable counting sort of the kept particles by cell.
+
+    Returns (order, start): ``order[k]`` is the old index of the k-th sorted particle,
+    ``start[c]:start[c+1]`` the sorted range of cell c.
+    """
+    n = cells.shape[0]
+    count = np.zeros(ncell + 1, INDEX)
+    m = 0
+    for i in range(n):
+        if keep[i]:
+            count[cells[i] + 1] += 1
+            m += 1
+    for c in range(ncell):
+        count[c + 1] += count[c]
+    start = count.copy()
+    fill = count[:-1].copy()
+    order = np.empty(m, INDEX)
+    for i in range(n):
+        if keep[i]:
+            c = cells[i]
+            order[fill[c]] = i
+            fill[c] += 1
+    return order, start
+
+
+@njit(inline="always")
+def _cell_xyz(xi, lo, h, nc):
+    ix = int(np.floor((xi[0] - lo[0]) / h))
+    iy = int(np.floor((xi[1] - lo[1]) / h))
+    iz = int(np.floor((xi[2] - lo[2]) / h))
+    ix = min(max(ix, 0), nc[0] - 1)
+    iy = min(max(iy, 0), nc[1] - 1)
+    iz = min(max(iz, 0), nc[2] - 1)
+    return ix, iy, iz
+
+
+@njit(parallel=True, cache=True)
+def count_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, counts):
+    """counts[i] = number of particles j of set s with |x_i - x_j| < r_i + r_j + skin.
+
+    ``same`` is True when set s is the set of i itself (then j == i is skipped).
+    """
+    n = x.shape[0]
+    for i in prange(n):
+        ix, iy, iz = _cell_xyz(x[i], lo, h, nc)
+        c = 0
+        for cz in range(max(iz - 1, 0), min(iz + 2, nc[2])):
+            for cy in range(max(iy - 1, 0), min(iy + 2, nc[1])):
+                for cx in range(max(ix - 1, 0), min(ix + 2, nc[0])):
+                    cell = (cz * nc[1] + cy) * nc[0] + cx
+                    for j in range(start_s[cell], start_s[cell + 1]):
+                        if same and j == i:
+                            continue
+                        dx = x[i, 0] - xs[j, 0]
+                        dy = x[i, 1] - xs[j, 1]
+                        dz = x[i, 2] - xs[j, 2]
+                        cut = rad[i] + rads[j] + skin
+                        if dx * dx + dy * dy + dz * dz < cut * cut:
+                            c += 1
+        counts[i] = c
+
+
+@njit(parallel=True, cache=True)
+def fill_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, offsets, nb):
+    """Write the neighbours counted by :func:`count_neighbors` into CSR ``nb`` (same scan order)."""
+    n = x.shape[0]
+    for i in prange(n):
+        ix, iy, iz = _cell_xyz(x[i], lo, h, nc)
+        k = offsets[i]
+        for cz in range(max(iz - 1, 0), min(iz + 2, nc[2])):
+            for cy in range(max(iy - 1, 0), min(iy + 2, nc[1])):
+                for cx in range(max(ix - 1, 0), min(ix + 2, nc[0])):
+                    cell = (cz * nc[1] + cy) * nc[0] + cx
+                    for j in range(start_s[cell], start_s[cell + 1]):
+                        if same and j == i:
+                            continue
+                        dx = x[i, 0] - xs[j, 0]
+                        dy = x[i, 1] - xs[j, 1]
+                        dz = x[i, 2] - xs[j, 2]
+                        cut = rad[i] + rads[j] + skin
+                        if dx * dx + dy * dy + dz * dz < cut * cut:
+                            nb[k] = j
+                            k += 1
+
+
+def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool):
+    """CSR neighbour list (offsets int64 (n+1,), nb int32) of x against the binned set xs."""
+    n = x.shape[0]
+    counts = np.empty(n, INDEX)
+    count_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, counts)
+    offsets = np.zeros(n + 1, INDEX)
+    np.cumsum(counts, out=offsets[1:])
+    nb = np.empty(offsets[-1], NBR)
+    fill_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, offsets, nb)
+    return offsets, nb
+
+
+@njit(parallel=True, cache=True)
+def remap_history(order, new_off, new_nb, old_off, old_nb, old_hist, map_j, new_hist):
+    """Carry the tangential springs over a rebuild.
+
+    New particle i was old particle ``order[i]``; a new neighbour j is old ``order[j]`` when
+    ``map_j`` (free-free list) and unchanged otherwise (frozen list). Springs of pairs absent
+    from the old list start at zero.
+    """
+    n = new_off.shape[0] - 1
+    for i in prange(n):
+        oi = order[i]
+        o0 = old_off[oi]
+        o1 = old_off[oi + 1]
+        for k in range(new_off[i], new_off[i + 1]):
+            j = new_nb[k]
+            oj = order[j] if map_j else j
+            new_hist[k, 0] = 0.0
+            new_hist[k, 1] = 0.0
+            new_hist[k, 2] = 0.0
+            for kk in range(o0, o1):
+                if old_nb[kk] == oj:
+                    new_hist[k, 0] = old_hist[kk, 0]
+                    new_hist[k, 1] = old_hist[kk, 1]
+                    new_hist[k, 2] = old_hist[kk, 2]
+                    break
+
+
+def brute_force_pairs(x, rad, xs, rads, skin, same):
+    """Reference: the set of (i, j) with |x_i - x_j| < r_i + r_j + skin, by O(N M) search (tests)."""
+    out = set()
+    for i in range(x.shape[0]):
+        d = np.linalg.norm(xs - x[i], axis=1)
+        js = np.nonzero(d < rad[i] + rads + skin)[0]
+        for j in js:
+            if same and j == i:
+                continue
+            out.add((i, int(j)))
+    return out

@@ -1,0 +1,336 @@
+"""The Python API of the engine: build a scene from arrays, run it, read observables out."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .constants import (DEFAULT_MAX_OVERLAP, DEFAULT_SKIN_OVER_D, FACES, FLOAT, FREE, FROZEN,
+                        INDEX, N_CHUNKS, NBR, NO_EXIT, STATUS_DONE, STATUS_REBUILD,
+                        STATUS_STEP_GUARD)
+from .contact import P_YSTAR, Material, pair_coefficients
+from .integrate import advance, compute_forces, final_integrate, initial_integrate
+from .neighbors import Grid, build_list, cell_of, counting_sort, remap_history
+from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
+from .state import State
+
+
+class StabilityError(RuntimeError):
+    """The stability guard stopped a run: NaN/inf, a particle moving more than half the skin in
+    one step, or an overlap above the limit. Carries ``step``, ``particle_id``, ``quantity``,
+    ``value`` and ``limit``."""
+
+    def __init__(self, step, time, particle_id, quantity, value, limit, dt):
+        self.step, self.time, self.particle_id = step, time, particle_id
+        self.quantity, self.value, self.limit, self.dt = quantity, value, limit, dt
+        super().__init__(
+            f"stability guard at step {step} (t = {time:.6g} s): particle id {particle_id}: "
+            f"{quantity} = {value:.6g} exceeds the limit {limit:.6g}. The time step "
+            f"dt = {dt:.3g} s is probably too large for this scene (Hertz contacts must be "
+            f"resolved by >~10 steps): reduce dt, or check the initial state for overlaps.")
+
+
+_EMPTY_REC = np.zeros((0, 3), FLOAT)
+
+
+class Simulation:
+    """A DEM scene of free spheres and frozen (wall) spheres in an open box.
+
+    Parameters
+    ----------
+    state : :class:`~tpmsflow.dem.state.State`
+    box_lo, box_hi : (3,) [m]; a free particle whose centre leaves [box_lo, box_hi] through
+        any face is flagged evacuated at once and removed from the computation at the next
+        neighbour rebuild (LIGGGHTS ``boundary f f f``).
+    material : :class:`Material` of the free particles (powder-powder contacts)
+    wall_material : :class:`Material` of the frozen particles (default: ``material``)
+    dt : time step [s]
+    gravity : (3,) [m s-2]
+    skin : Verlet skin [m]; default 0.15 x the largest diameter
+    max_overlap : stability-guard limit on delta / (r_i + r_j) [1]
+    n_threads : Numba threads (default: Numba's default)
+    remove_outside : remove evacuated particles at rebuilds (switch off only to measure it)
+    """
+
+    def __init__(self, state: State, box_lo, box_hi, material: Material | None = None,
+                 wall_material: Material | None = None, dt: float = 1e-6,
+                 gravity=(0.0, 0.0, -9.81), skin: float | None = None,
+                 max_overlap: float = DEFAULT_MAX_OVERLAP, n_threads: int | None = None,
+                 remove_outside: bool = True):
+        material = material or Material()
+        wall_material = wall_material or material
+        if not (np.isfinite(dt) and 0 < dt <= 1e-3):
+            raise ValueError(f"dt = {dt!r} s is out of range: must be in (0, 1e-3] s")
+        self.lo = np.ascontiguousarray(box_lo, FLOAT).reshape(3)
+        self.hi = np.ascontiguousarray(box_hi, FLOAT).reshape(3)
+        if not np.all(self.hi > self.lo):
+            raise ValueError(f"box_hi {self.hi} must exceed box_lo {self.lo} on every axis [m]")
+        dmax = 2.0 * float(state.radius.max()) if state.n else 0.0
+        self.skin = DEFAULT_SKIN_OVER_D * dmax if skin is None else float(skin)
+        if not (self.skin > 0):
+            raise ValueError(f"skin = {self.skin!r} m must be > 0")
+        if not (0 < max_overlap < 1):
+            raise ValueError(f"max_overlap = {max_overlap!r} must be in (0, 1) (fraction of d)")
+        self.max_overlap_limit = float(max_overlap)
+        self.dt = float(dt)
+        self.g = np.ascontiguousarray(gravity, FLOAT).reshape(3)
+        self.material, self.wall_material = material, wall_material
+        self.pff = pair_coefficients(material, material)
+        self.pfw = pair_coefficients(material, wall_material)
+        self.n_threads = n_threads
+        self.remove_outside = remove_outside
+        self._set_threads()
+
+        free = state.kind == FREE
+        fr = state.kind == FROZEN
+        self.x = state.x[free].copy()
+        self.v = state.v[free].copy()
+        self.w = state.w[free].copy()
+        self.radius = state.radius[free].copy()
+        self.mass = state.mass[free].copy()
+        self.pid = state.pid[free].copy()
+        self.xw = np.ascontiguousarray(state.x[fr])
+        self.radw = np.ascontiguousarray(state.radius[fr])
+        self.pidw = np.ascontiguousarray(state.pid[fr])
+        self.n_initial_free = int(free.sum())
+        n = self.n_initial_free
+        self.f = np.zeros((n, 3), FLOAT)
+        self.t = np.zeros((n, 3), FLOAT)
+        self.ovl = np.zeros(n, FLOAT)
+        self.exit_step = np.full(n, NO_EXIT, INDEX)
+        self.exit_face = np.full(n, -1, np.int8)
+        self._chunk_max = np.zeros((N_CHUNKS, 2), FLOAT)
+        # removed particles' exit records
+        self._gone_pid: list[np.ndarray] = []
+        self._gone_step: list[np.ndarray] = []
+        self._gone_face: list[np.ndarray] = []
+
+        cutoff = dmax + self.skin
+        self.grid = Grid.covering(self.lo, self.hi, cutoff, margin=2 * cutoff)
+        self._ncell = int(np.prod(self.grid.nc))
+        # frozen particles are binned once and never moved
+        cw = np.empty(self.xw.shape[0], INDEX)
+        cell_of(self.xw, self.grid.lo, self.grid.h, self.grid.nc, cw)
+        orderw, self._startw = counting_sort(cw, np.ones(cw.size, np.bool_), self._ncell)
+        self.xw = np.ascontiguousarray(self.xw[orderw])
+        self.radw = np.ascontiguousarray(self.radw[orderw])
+        self.pidw = np.ascontiguousarray(self.pidw[orderw])
+
+        self.step = 0
+        self.rebuilds = 0
+        self.particle_steps = 0
+        self.offf = np.zeros(n + 1, INDEX)
+        self.nbf = np.zeros(0, NBR)
+        self.histf = np.zeros((0, 3), FLOAT)
+        self.offw = np.zeros(n + 1, INDEX)
+        self.nbw = np.zeros(0, NBR)
+        self.histw = np.zeros((0, 3), FLOAT)
+        self._recf = self._recw = _EMPTY_REC
+        self._rebuild()
+        self._forces(record=True)
+
+    # ------------------------------------------------------------------ internals
+    def _set_threads(self):
+        if self.n_threads is not None:
+            numba.set_num_threads(int(self.n_threads))
+
+    @property
+    def n_free(self) -> int:
+        """Free particles still in the computation."""
+        return self.x.shape[0]
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return self.step * self.dt
+
+    def _raise(self, i, quantity, value, limit):
+        raise StabilityError(self.step, self.time, int(self.pid[i]), quantity, float(value),
+                             float(limit), self.dt)
+
+    def _guard(self):
+        """NaN/inf and overlap checks (at every rebuild and at the end of every run block)."""
+        n = self.n_free
+        if n == 0:
+            return
+        for name, arr in (("position", self.x), ("velocity", self.v),
+                          ("angular velocity", self.w)):
+            bad = ~np.isfinite(arr).all(axis=1)
+            if bad.any():
+                self._raise(int(np.argmax(bad)), f"non-finite {name}", np.inf, np.finfo(float).max)
+        i = int(np.argmax(self.ovl))
+        if self.ovl[i] > self.max_overlap_limit:
+            self._raise(i, "overlap / d", self.ovl[i], self.max_overlap_limit)
+
+    def _step_guard(self):
+        step = np.sum((self.dt * self.v) ** 2, axis=1)
+        step[~np.isfinite(step)] = np.inf
+        i = int(np.argmax(step))
+        if not np.isfinite(step[i]):
+            self._guard()  # names the non-finite quantity
+        self._raise(i, "displacement in one step [m]", np.sqrt(step[i]), 0.5 * self.skin)
+
+    def _rebuild(self):
+        self._guard()
+        n = self.n_free
+        keep = (self.exit_step == NO_EXIT) if self.remove_outside else np.ones(n, np.bool_)
+        if not keep.all():
+            gone = ~keep
+            self._gone_pid.append(self.pid[gone].copy())
+            self._gone_step.append(self.exit_step[gone].copy())
+            self._gone_face.append(self.exit_face[gone].copy())
+        cells = np.empty(n, INDEX)
+        cell_of(self.x, self.grid.lo, self.grid.h, self.grid.nc, cells)
+        # spatial sort (cell order) + compaction of removed particles in one permutation
+        order, start = counting_sort(cells, keep, self._ncell)
+        for name in ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face", "f",
+                     "t", "ovl"):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+        g = self.grid
+        offf, nbf = build_list(self.x, self.radius, self.x, self.radius, start, g, self.skin, True)
+        offw, nbw = build_list(self.x, self.radius, self.xw, self.radw, self._startw, g,
+                               self.skin, False)
+        histf = np.empty((nbf.size, 3), FLOAT)
+        histw = np.empty((nbw.size, 3), FLOAT)
+        remap_history(order, offf, nbf, self.offf, self.nbf, self.histf, True, histf)
+        remap_history(order, offw, nbw, self.offw, self.nbw, self.histw, False, histw)
+        self.offf, self.nbf, self.histf = offf, nbf, histf
+        self.offw, self.nbw, self.histw = offw, nbw, histw
+        self.x0 = self.x.copy()
+        self.rebuilds += 1
+
+    def _forces(self, record=False):
+        if record:
+            if self._recf.shape[0] != self.nbf.size:
+                self._recf = np.zeros((self.nbf.size, 3), FLOAT)
+            if self._recw.shape[0] != self.nbw.size:
+                self._recw = np.zeros((self.nbw.size, 3), FLOAT)
+        compute_forces(self.n_free, self.x, self.v, self.w, self.radius, self.mass, self.f,
+                       self.t, self.ovl, self.xw, self.radw, self.offf, self.nbf, self.histf,
+                       self.offw, self.nbw, self.histw, self.pff, self.pfw, self.g[0],
+                       self.g[1], self.g[2], self.dt, record,
+                       self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC)
+        self._recorded = record or getattr(self, "_recorded", False)
+
+    def _finish_step(self, status, record=False):
+        """Complete a step stopped after its drift: rebuild (or raise), forces, half kick."""
+        if status == STATUS_STEP_GUARD:
+            self._step_guard()
+        if status == STATUS_REBUILD:
+            self._rebuild()
+        self._forces(record)
+        final_integrate(self.n_free, self.v, self.w, self.f, self.t, self.radius, self.mass,
+                        self.dt)
+
+    def _one_step(self, record):
+        self.step += 1
+        n = self.n_free
+        initial_integrate(n, self.x, self.v, self.w, self.f, self.t, self.radius, self.mass,
+                          self.x0, self.dt, self.step, self.lo, self.hi, self.exit_step,
+                          self.exit_face, self._chunk_max)
+        d2, s2 = self._chunk_max.max(axis=0) if n else (0.0, 0.0)
+        guard2 = (0.5 * self.skin) ** 2
+        status = (STATUS_STEP_GUARD if s2 > guard2 else
+                  STATUS_REBUILD if d2 > guard2 else STATUS_DONE)
+        self._finish_step(status, record)
+        self.particle_steps += n
+
+    def _advance(self, nsteps):
+        """nsteps whole steps; the last one records the contact table."""
+        guard2 = (0.5 * self.skin) ** 2
+        done = 0
+        while done < nsteps - 1:
+            n = self.n_free
+            s, status = advance(nsteps - 1 - done, self.step, n, self.x, self.v, self.w, self.f,
+                                self.t, self.ovl, self.radius, self.mass, self.x0, self.lo,
+                                self.hi, self.exit_step, self.exit_face, self._chunk_max,
+                                self.xw, self.radw, self.offf, self.nbf, self.histf, self.offw,
+                                self.nbw, self.histw, self.pff, self.pfw, self.g[0], self.g[1],
+                                self.g[2], self.dt, guard2, guard2, _EMPTY_REC, _EMPTY_REC)
+            self.step += s
+            done += s
+            self.particle_steps += s * n
+            if status != STATUS_DONE:
+                self._finish_step(status)
+        if nsteps > 0:
+            self._one_step(record=True)
+
+    # ------------------------------------------------------------------ public API
+    def run(self, n_steps: int, callback=None, every: int = 0) -> None:
+        """Advance ``n_steps`` steps; call ``callback(self)`` every ``every`` steps (if > 0).
+
+        Raises :class:`StabilityError` (and leaves the run) instead of ever returning a state
+        with NaN, a jump of more than half the skin in one step, or an overlap above the limit.
+        """
+        n_steps = int(n_steps)
+        if n_steps < 0:
+            raise ValueError(f"n_steps = {n_steps} must be >= 0")
+        self._set_threads()
+        every = int(every) if every and every > 0 else max(n_steps, 1)
+        remaining = n_steps
+        while remaining > 0:
+            block = min(every, remaining)
+            self._advance(block)
+            self._guard()
+            remaining -= block
+            if callback is not None:
+                callback(self)
+
+    @property
+    def n_inside(self) -> int:
+        """Free particles whose centre has never left the box."""
+        return int(count_inside(self.n_free, self.exit_step))
+
+    @property
+    def n_removed(self) -> int:
+        return int(sum(a.size for a in self._gone_pid))
+
+    @property
+    def n_evacuated(self) -> int:
+        """Removed particles + particles flagged outside but not yet removed."""
+        return self.n_removed + self.n_free - self.n_inside
+
+    def kinetic_energy(self) -> float:
+        """[J] translational + rotational, free particles still in the computation."""
+        return float(kinetic_energy(self.n_free, self.v, self.w, self.radius, self.mass))
+
+    def potential_energy(self) -> float:
+        """[J] gravitational (relative to z = 0) + Hertz elastic energy of all contacts."""
+        grav = -float(np.sum(self.mass * (self.x @ self.g)))
+        el = hertz_potential(self.n_free, self.x, self.radius, self.xw, self.radw, self.offf,
+                             self.nbf, self.offw, self.nbw, self.pff[P_YSTAR], self.pfw[P_YSTAR])
+        return grav + float(el)
+
+    def max_overlap(self) -> float:
+        """Largest overlap [m] over the contacts of the last force evaluation (0 if none)."""
+        c = self.contacts()
+        return float(c["overlap"].max()) if c["overlap"].size else 0.0
+
+    def snapshot(self) -> dict:
+        """Copies of id, position [m] (n, 3), velocity [m s-1] (n, 3) of free particles inside."""
+        inside = self.exit_step == NO_EXIT
+        return {"id": self.pid[inside].copy(), "position": self.x[inside].copy(),
+                "velocity": self.v[inside].copy()}
+
+    def contacts(self) -> dict:
+        """Every contact once, as evaluated at the last step of the last ``run`` block."""
+        return contact_table(self.n_free, self.pid, self.pidw, self.offf, self.nbf, self.offw,
+                             self.nbw, self._recf, self._recw)
+
+    def exits(self) -> dict:
+        """Evacuated particles: id, time [s] (end of the step it left in), face (0..5)."""
+        inside = self.exit_step == NO_EXIT
+        pid = np.concatenate(self._gone_pid + [self.pid[~inside]]).astype(INDEX)
+        step = np.concatenate(self._gone_step + [self.exit_step[~inside]])
+        face = np.concatenate(self._gone_face + [self.exit_face[~inside]]).astype(np.int8)
+        return {"id": pid, "time": step * self.dt, "face": face}
+
+    def exits_per_face(self) -> np.ndarray:
+        """(6,) evacuated counts per face, order ``FACES`` = -x, +x, -y, +y, -z, +z."""
+        return np.bincount(self.exits()["face"], minlength=len(FACES))[: len(FACES)]
+
+    def by_id(self, ids) -> np.ndarray:
+        """Row indices (into ``x``, ``v``, ...) of the free particles with these ids."""
+        ids = np.atleast_1d(ids)
+        where = {int(p): i for i, p in enumerate(self.pid)}
+        return np.array([where[int(p)] for p in ids], dtype=INDEX)
