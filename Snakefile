@@ -31,9 +31,13 @@ wildcard_constraints:
     shell=SHELL_RULE,
 
 
+# every file of the sweep is a target, so a deleted intermediate (one run, one cell) is re-made
 rule all:
     default_target: True
     input:
+        list_packings(),
+        list_cells(),
+        list_runs(),
         "results/retention.nc",
         "results/kinematics.nc",
         list_figures(),

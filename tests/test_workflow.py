@@ -34,6 +34,7 @@ def snakemake(*args, workdir=None, configfile=TEST_CONFIG, timeout=900, check=Tr
     if workdir is not None:
         cmd += ["--directory", str(workdir)]
     proc = subprocess.run(cmd + list(args), capture_output=True, text=True, cwd=ROOT, timeout=timeout)
+    proc.out = proc.stdout + proc.stderr  # Snakemake reports on stderr
     if check and proc.returncode != 0:
         raise AssertionError(f"snakemake {' '.join(args)} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
     return proc
@@ -56,19 +57,19 @@ def job_counts(dry_run_output: str) -> dict[str, int]:
 
 def test_dry_run_default_config():
     proc = snakemake("-n", configfile=None)
-    counts = job_counts(proc.stdout + proc.stderr)
+    counts = job_counts(proc.out)
     assert counts.get("discharge", 0) >= 4 and counts.get("figure_retention_vs_kc") == 1
 
 
 def test_dry_run_paper_config(tmp_path):
     proc = snakemake("-n", workdir=tmp_path, configfile=ROOT / "config" / "paper.yaml")
-    counts = job_counts(proc.stdout + proc.stderr)
+    counts = job_counts(proc.out)
     assert counts["discharge"] == 66 and counts["carve"] == 6 and counts["packing"] == 1
 
 
 def test_lint_clean():
     proc = snakemake("--lint", configfile=None)
-    assert "Congratulations, your workflow is in a good condition" in proc.stdout + proc.stderr
+    assert "Congratulations, your workflow is in a good condition" in proc.out
 
 
 def test_snakefmt_clean():
@@ -148,19 +149,19 @@ def test_logs_and_benchmarks(sweep):
 
 def test_rerun_does_nothing(sweep):
     proc = snakemake("-n", workdir=sweep)
-    assert "Nothing to be done" in proc.stdout + proc.stderr
+    assert "Nothing to be done" in proc.out
 
 
 def test_deleting_one_run_reruns_only_it(sweep):
     victim = sweep / "results" / "runs" / "gyroid_kc35_L12_seed1.nc"
     victim.unlink()
-    counts = job_counts(snakemake("-n", workdir=sweep).stdout)
+    counts = job_counts(snakemake("-n", workdir=sweep).out)
     assert counts["discharge"] == 1
     assert "packing" not in counts and "carve" not in counts
     assert counts["aggregate_retention"] == 1 and counts["aggregate_kinematics"] == 1
     snakemake(workdir=sweep)
     assert victim.exists()
-    assert "Nothing to be done" in snakemake("-n", workdir=sweep).stdout
+    assert "Nothing to be done" in snakemake("-n", workdir=sweep).out
 
 
 def test_changing_one_kc_touches_only_its_jobs(sweep, tmp_path):
@@ -168,7 +169,7 @@ def test_changing_one_kc_touches_only_its_jobs(sweep, tmp_path):
     cfg["k_c"] = [0, 30]
     changed = tmp_path / "changed.yaml"
     changed.write_text(yaml.safe_dump(cfg))
-    counts = job_counts(snakemake("-n", workdir=sweep, configfile=changed).stdout)
+    counts = job_counts(snakemake("-n", workdir=sweep, configfile=changed).out)
     assert counts["discharge"] == len(cfg["geometries"])
     assert "packing" not in counts and "carve" not in counts
 
@@ -178,7 +179,7 @@ def test_threads_change_reruns_nothing(sweep, tmp_path):
     cfg["run"]["threads"] = 2
     changed = tmp_path / "threads.yaml"
     changed.write_text(yaml.safe_dump(cfg))
-    out = snakemake("-n", workdir=sweep, configfile=changed).stdout
+    out = snakemake("-n", workdir=sweep, configfile=changed).out
     assert "Nothing to be done" in out, out
 
 

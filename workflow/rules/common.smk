@@ -15,6 +15,14 @@ SHELL_RULE = config["shell"]["rule"]
 MATPLOTLIBRC = str(Path(workflow.basedir) / "workflow" / "matplotlibrc")
 
 
+def sort_keys(value):
+    """``value`` with every mapping's keys sorted: Snakemake compares params by their text, so a
+    config reordered (not changed) must not re-run anything."""
+    if isinstance(value, dict):
+        return {k: sort_keys(value[k]) for k in sorted(value)}
+    return value
+
+
 def detail_geometries():
     """Geometries that get per-run figures (config figures.detail_geometries, empty = all)."""
     return list(config["figures"]["detail_geometries"]) or GEOMETRIES
@@ -109,7 +117,7 @@ def get_run_settings(wildcards):
     """Resolved SI settings of one discharge run (threads come from the rule's threads)."""
     settings = run_settings(config)
     settings.pop("threads")
-    return settings
+    return sort_keys(settings)
 
 
 def get_run_config(wildcards):
@@ -133,7 +141,7 @@ def get_run_config(wildcards):
     cfg.update(
         geometry=wildcards.geometry, k_c=KC_KJ[wildcards.kc], seed=int(wildcards.seed)
     )
-    return cfg
+    return sort_keys(cfg)
 
 
 def estimate_powder_particles():

@@ -11,6 +11,6 @@ log = logging.getLogger("packing")
 p = snakemake.params
 t0 = time.perf_counter()
 log.info("packing L = %g m, d = %g m, phi = %g, seed = %d", p.L, p.d, p.phi, p.seed)
-ds = packing.make_packing(p.L, p.d, p.phi, p.seed)
+ds = packing.make_packing(p.L, p.d, p.phi, p.seed, n_threads=snakemake.threads)
 packing.save_packing(ds, snakemake.output[0])
 log.info("%d particles, phi measured %s, %.1f s", ds.sizes["particle"], ds.attrs.get("phi_measured"), time.perf_counter() - t0)
