@@ -5,16 +5,18 @@ written once to a data file ``id type diameter density x y z`` that the peers re
 load back, bit for bit), the same box, the same floor, the same material (SPEC §2), the same
 skin (0.15 d), Δt = 1 µs and the same number of steps.
 
-Walls: our engine has no plane walls, so the scene has none. The floor is a layer of *frozen
-spheres* (type 2, spacing d, ``benchmarks/scenes.py``) under an FCC block of free spheres
-(type 1), in an open box (``boundary f f f``) with 5 d of room on every side, so nothing leaves
-it during a benchmark. The peers get exactly that floor: a group ``wall`` frozen with
-``fix freeze`` (so the pair style takes the free particle's mass as m*), not integrated, no
-gravity on it, and ``neigh_modify exclude type 2 2`` (our engine never looks at frozen-frozen
-pairs either). The peers' six plane walls of ``/work/shared/peers`` are *not* used.
+Walls: our engine has no plane walls, so the scene has none. The walls are *frozen spheres*
+(type 2, square lattice of spacing d): a floor and four side walls 0.02 d clear of the free
+spheres (type 1), open at the top, in an open box (``boundary f f f``) with 5 d of room on
+every side, so nothing leaves it during a benchmark. The peers get exactly those walls: a
+group ``wall`` frozen with ``fix freeze`` (so the pair style takes the free particle's mass as
+m*), not integrated, no gravity on it, and ``neigh_modify exclude type 2 2`` (our engine never
+looks at frozen-frozen pairs either). The peers' six plane walls of ``/work/shared/peers`` are
+*not* used (a pack without side walls slumps: it never settles).
 
 Scenes
-    ``dense``:   FCC block at spacing 1.02 d (jitter 0.01 d) settled by our engine for
+    ``dense``:   our own random packing (``tpmsflow.packing.make_packing``, phi = 0.62) of ~N
+                 spheres, cut as a cube and set on the floor, settled by our engine for
                  ``--settle`` steps without cohesion (not timed); every code then starts from that
                  settled bed (positions, velocities and spins; no contact history: the data file
                  cannot carry it, so every code starts with empty springs). The SJKR case starts
@@ -61,7 +63,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import settling_pack  # noqa: E402
+from scenes import floor_of_frozen, settling_pack  # noqa: E402
 
 from tpmsflow import params  # noqa: E402
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state  # noqa: E402
@@ -98,8 +100,59 @@ def _settle(state, lo, hi, steps, threads):
     return sim
 
 
+def frozen_box(free, d=D, gap=0.02):
+    """Floor + four side walls of frozen spheres (square lattice, spacing d) around ``free``
+    (centres), each wall's inner surface ``gap`` x d clear of the nearest free sphere; open top,
+    walls 3 d higher than the highest free sphere."""
+    lo = free.min(axis=0) - (1.0 + gap) * d   # wall-sphere centres
+    hi = free.max(axis=0) + (1.0 + gap) * d
+    top = free[:, 2].max() + 3 * d
+    xs = np.arange(lo[0], hi[0] + 0.5 * d, d)
+    ys = np.arange(lo[1], hi[1] + 0.5 * d, d)
+    zs = np.arange(lo[2] + d, top, d)
+    hi_x, hi_y = xs[-1], ys[-1]  # the lattice may overshoot hi: keep the walls on it
+    hi_x, hi_y = max(hi_x, hi[0]), max(hi_y, hi[1])
+    parts = [floor_of_frozen(0, 0, 0, d)[:0]]
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    parts.append(np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, lo[2])], 1))     # floor
+    for x in (lo[0], hi_x):                                                            # x walls
+        a, b = np.meshgrid(ys, zs, indexing="ij")
+        parts.append(np.stack([np.full(a.size, x), a.ravel(), b.ravel()], 1))
+    xin = xs[(xs > lo[0] + 0.5 * d) & (xs < hi_x - 0.5 * d)]
+    for y in (lo[1], hi_y):                                                            # y walls
+        a, b = np.meshgrid(xin, zs, indexing="ij")
+        parts.append(np.stack([a.ravel(), np.full(a.size, y), b.ravel()], 1))
+    return np.concatenate(parts)
+
+
+def boxed_state(free, d=D):
+    wall = frozen_box(free, d)
+    pos = np.concatenate([free, wall])
+    kind = np.concatenate([np.full(len(free), FREE), np.full(len(wall), FROZEN)]).astype(np.int8)
+    state = make_state(pos, d / 2, kind=kind, density=RHO)
+    return state, pos.min(axis=0) - 5 * d, pos.max(axis=0) + 5 * d
+
+
+def random_pack(n, seed=1):
+    """Our own random packing (``tpmsflow.packing``, phi = 0.62, max overlap 2e-3 d) of ~n
+    spheres, cut as a cube [0, L)^3: a dense pack with no lattice."""
+    from tpmsflow.packing import make_packing
+
+    L = (n * np.pi / 6 / params.PHI) ** (1 / 3) * D
+    ds = make_packing(L, seed=seed)
+    return np.asarray(ds["position"].values, float) + 0.5 * L
+
+
+def settle_steps(n, settle=0):
+    if settle:
+        return settle
+    L_over_d = (n * np.pi / 6 / params.PHI) ** (1 / 3)
+    return int(round(6000 * np.sqrt(L_over_d / 20) / 100) * 100)
+
+
 def build_scene(n, scene, workdir: Path, settle: int, threads: int) -> dict:
     """Arrays of the scene (all particles: free first, then frozen) + its data file, cached."""
+    settle = settle_steps(n, settle)
     tag = f"{scene}_{n}" + (f"_settle{settle}" if scene == "dense" else "")
     npz, data = workdir / f"scene_{tag}.npz", workdir / f"data.{tag}"
     if npz.exists() and data.exists():
@@ -107,9 +160,10 @@ def build_scene(n, scene, workdir: Path, settle: int, threads: int) -> dict:
         z["data"] = data
         return z
     if scene == "dense":
-        state, lo, hi = settling_pack(n, spacing=1.02, jitter=0.01)
+        state, lo, hi = boxed_state(random_pack(n))
     elif scene == "falling":
-        state, lo, hi = settling_pack(n)  # spacing 1.08 d, jitter 0.03 d
+        st0, _, _ = settling_pack(n)  # FCC spacing 1.08 d, jitter 0.03 d (as the peers' lattice)
+        state, lo, hi = boxed_state(st0.x[st0.kind == FREE])
     else:
         raise ValueError(scene)
     free = state.kind == FREE
@@ -444,11 +498,14 @@ def main(argv=None):
     ap.add_argument("--cores", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--steps", type=int, default=0, help="0: ~10-15 s per run (3e7 / N)")
-    ap.add_argument("--settle", type=int, default=3000, help="settling steps of the dense bed")
+    ap.add_argument("--settle", type=int, default=0,
+                    help="settling steps of the dense bed; 0: 6000 x sqrt(L / 20 d) (10k: 6100, "
+                         "50k: 7900, 200k: 10000; KE then ~1e-2 m g d per particle at 10k)")
     ap.add_argument("--workdir", default="/tmp/tpmsflow_compare_peers")
     ap.add_argument("--check", action="store_true",
                     help="physics check instead of timing: same steps, 1 core, KE and contacts")
     ap.add_argument("--no-install", action="store_true")
+    ap.add_argument("--prepare", action="store_true", help="only build (and cache) the scenes")
     args = ap.parse_args(argv)
     workdir = Path(args.workdir)
     workdir.mkdir(parents=True, exist_ok=True)
@@ -458,10 +515,16 @@ def main(argv=None):
         if missing:
             sys.exit(f"missing executables: {missing}")
     print(f"# compare_peers {dt.datetime.now().isoformat(timespec='minutes')} on {machine_line()}")
-    print("# scene (identical for every code): free FCC spheres on a floor of frozen spheres (no "
-          "plane walls), open box with 5 d margin; peers: floor = group frozen with fix freeze, not "
-          f"integrated, type 2-2 pairs excluded; skin {SKIN:.3g} m = 0.15 d, dt = 1e-6 s, SPEC material")
+    print("# scene (identical for every code, one data file): free spheres in a frozen-sphere box "
+          "(floor + 4 side walls, spacing d, open top; no plane walls), open box with 5 d margin; "
+          "peers: walls = group frozen with fix freeze, not integrated, type 2-2 pairs excluded; "
+          f"skin {SKIN:.3g} m = 0.15 d, dt = 1e-6 s, SPEC material")
     warm_up()
+    if args.prepare:
+        for n, scene_name, kc, codes in cases(args):
+            if kc == args.kc[0]:
+                build_scene(n, scene_name, workdir, args.settle, max(args.cores))
+        return
     if args.check:
         check(args, workdir)
     else:
