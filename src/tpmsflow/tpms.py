@@ -16,8 +16,13 @@ Shell rules (recorded in every carved cell as ``shell_rule``):
     its sin(nπd/(2a)) and √2 sin(nπd/(2a)) exactly (a test). A level set is not a shell of constant
     thickness where |∇f| varies: elsewhere the shell is thinner than t (measured, see :func:`carve`).
 ``distance``
-    |f| / |∇f| <= t/2 with ∇f in physical units: the first-order signed distance, so the shell is
-    t thick everywhere to first order.
+    |s| <= t/2 with s the signed Euclidean distance to f = 0 (:func:`signed_distance`), so the
+    shell is t thick everywhere. SPEC §4 writes this rule as |f|/|∇f| <= t/2, the first-order
+    distance (the first Newton step of the same root search); at t = 4 d that is not within the
+    1 % the shell-thickness test asks for where the surface curves within t/2 (measured: shell
+    particles up to 1.05 (Schwarz-P) – 1.32 (F-RD) t/2 from the surface and non-shell ones as
+    near as 0.83 – 0.55 t/2 at L = 20 d; 1.02 – 1.10 and 0.97 – 0.90 at L = 100 d), so it is
+    available as ``distance_method="first_order"`` and not the default.
 
 Sides: ``negative`` keeps the powder where f is below the shell (f < C3, or f < 0 beyond t/2),
 ``positive`` where it is above. The default is ``negative`` for every surface; for Schwarz-P that
@@ -480,8 +485,8 @@ def classify(geometry: str, xyz, L: float, rule: str = "level_set", thickness: f
     d : particle diameter [m], for the default thickness
     distance_method : for ``distance``: ``euclidean`` (default, :func:`signed_distance`, a shell
         exactly t thick) or ``first_order`` (SPEC's |f|/|∇f| <= t/2, :func:`first_order_distance`;
-        off by up to 5 % (Schwarz-P) to 30 % (F-RD) of t/2 at L = 20 d where the surface curves
-        within t/2, 2–10 % at L = 100 d)
+        off by up to 5 % (Schwarz-P) to 45 % (F-RD, I2-Y) of t/2 at L = 20 d, where the surface
+        curves within t/2, and 2–10 % at L = 100 d: see the module docstring)
     distance : precomputed :func:`signed_distance` at ``xyz`` [m] (saves the search)
 
     Returns
