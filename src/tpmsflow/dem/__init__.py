@@ -6,8 +6,8 @@ Layers (each depends only on those above it): ``constants`` -> ``state`` -> ``ne
 
 from .constants import FACES, FREE, FROZEN
 from .contact import Material, damping_beta, lens_area, pair_coefficients
-from .run import Simulation, StabilityError
+from .run import CheckpointError, Simulation, StabilityError
 from .state import State, make_state
 
-__all__ = ["FACES", "FREE", "FROZEN", "Material", "Simulation", "StabilityError", "State",
+__all__ = ["CheckpointError", "FACES", "FREE", "FROZEN", "Material", "Simulation", "StabilityError", "State",
            "damping_beta", "lens_area", "make_state", "pair_coefficients"]

@@ -28,9 +28,12 @@ class Grid:
     nc: np.ndarray
 
     @classmethod
-    def covering(cls, lo, hi, cutoff: float, margin: float) -> "Grid":
+    def covering(cls, lo, hi, cutoff: float, margin: float, max_cells: int) -> "Grid":
+        """Cells of edge >= cutoff over [lo - margin, hi + margin], at most ~max_cells of them
+        (a sparse scene in a large box gets larger cells instead of a huge empty grid)."""
         lo = np.asarray(lo, FLOAT) - margin
         hi = np.asarray(hi, FLOAT) + margin
+        cutoff = max(cutoff, float(np.prod(hi - lo) / max(max_cells, 1)) ** (1.0 / 3.0))
         nc = np.maximum(1, np.floor((hi - lo) / cutoff).astype(INDEX))
         h = float(np.max((hi - lo) / nc))
         nc = np.maximum(1, np.ceil((hi - lo) / h).astype(INDEX))

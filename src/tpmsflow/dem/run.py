@@ -30,6 +30,20 @@ class StabilityError(RuntimeError):
             f"resolved by >~10 steps): reduce dt, or check the initial state for overlaps.")
 
 
+#: version of the checkpoint layout; bump whenever the arrays saved by ``Simulation.save`` change
+CHECKPOINT_LAYOUT = 1
+_CKPT_ARRAYS = ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face", "f", "t",
+                "ovl", "x0", "offf", "nbf", "histf", "offw", "nbw", "histw", "_recf", "_recw",
+                "xw", "radw", "pidw", "_startw", "lo", "hi", "g", "pff", "pfw")
+_CKPT_SCALARS = ("step", "rebuilds", "particle_steps", "n_initial_free", "dt", "skin",
+                 "max_overlap_limit", "remove_outside", "_recorded")
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be resumed: corrupted, foreign layout, or another scene."""
+
+
+
 _EMPTY_REC = np.zeros((0, 3), FLOAT)
 
 
@@ -106,7 +120,8 @@ class Simulation:
         self._gone_face: list[np.ndarray] = []
 
         cutoff = dmax + self.skin
-        self.grid = Grid.covering(self.lo, self.hi, cutoff, margin=2 * cutoff)
+        self.grid = Grid.covering(self.lo, self.hi, cutoff, margin=2 * cutoff,
+                                 max_cells=max(4096, 4 * state.n))
         self._ncell = int(np.prod(self.grid.nc))
         # frozen particles are binned once and never moved
         cw = np.empty(self.xw.shape[0], INDEX)
@@ -334,3 +349,74 @@ class Simulation:
         ids = np.atleast_1d(ids)
         where = {int(p): i for i, p in enumerate(self.pid)}
         return np.array([where[int(p)] for p in ids], dtype=INDEX)
+
+    def save(self, path, extra: dict | None = None):
+        """Write the complete engine state (incl. contact histories and exit records) to ``path``
+        (``.npz``) atomically; ``extra`` arrays (e.g. sample buffers of the caller) ride along.
+
+        Resuming with :meth:`Simulation.load` continues bitwise identically to an uninterrupted run.
+        """
+        import os
+        import tempfile
+        from pathlib import Path
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        data = {f"a_{k}": getattr(self, k) for k in _CKPT_ARRAYS}
+        data.update({f"s_{k}": np.asarray(getattr(self, k)) for k in _CKPT_SCALARS})
+        data["gone_pid"] = np.concatenate(self._gone_pid) if self._gone_pid else np.zeros(0, INDEX)
+        data["gone_step"] = np.concatenate(self._gone_step) if self._gone_step else np.zeros(0, INDEX)
+        data["gone_face"] = np.concatenate(self._gone_face) if self._gone_face else np.zeros(0, np.int8)
+        data["grid"] = np.concatenate([self.grid.lo, [self.grid.h], self.grid.nc.astype(FLOAT)])
+        data["layout"] = np.asarray(CHECKPOINT_LAYOUT)
+        for k, v in (extra or {}).items():
+            data[f"x_{k}"] = np.asarray(v)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        os.close(fd)
+        try:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **data)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)  # the previous checkpoint stays until this one is complete
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path, material=None, wall_material=None, n_threads=None):
+        """Rebuild a :class:`Simulation` from :meth:`save`; returns (sim, extra dict).
+
+        Raises :class:`CheckpointError` for an unreadable file or another layout version.
+        """
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        except Exception as exc:  # zipfile/OSError/ValueError: a truncated or foreign file
+            raise CheckpointError(f"cannot read checkpoint {path}: {exc}") from exc
+        layout = int(data.get("layout", -1))
+        if layout != CHECKPOINT_LAYOUT:
+            raise CheckpointError(f"checkpoint {path} has layout {layout}, this engine writes "
+                                  f"{CHECKPOINT_LAYOUT}: refusing to load it")
+        sim = cls.__new__(cls)
+        try:
+            for k in _CKPT_ARRAYS:
+                setattr(sim, k, np.ascontiguousarray(data[f"a_{k}"]))
+            for k in _CKPT_SCALARS:
+                setattr(sim, k, data[f"s_{k}"].item())
+            g = data["grid"]
+            sim.grid = Grid(lo=g[:3].copy(), h=float(g[3]), nc=g[4:7].astype(INDEX))
+        except KeyError as exc:
+            raise CheckpointError(f"checkpoint {path} lacks {exc}") from exc
+        sim._ncell = int(np.prod(sim.grid.nc))
+        sim._gone_pid = [data["gone_pid"]]
+        sim._gone_step = [data["gone_step"]]
+        sim._gone_face = [data["gone_face"]]
+        sim._chunk_max = np.zeros((N_CHUNKS, 2), FLOAT)
+        sim.material = material
+        sim.wall_material = wall_material
+        sim.n_threads = n_threads
+        sim._set_threads()
+        extra = {k[2:]: v for k, v in data.items() if k.startswith("x_")}
+        return sim, extra

@@ -1,0 +1,232 @@
+"""Invariants: energy, momentum, free fall, neighbour lists, mass, threads, stability guard."""
+
+import numpy as np
+import pytest
+
+from conftest import BIG, D, R
+from tpmsflow.dem import FREE, FROZEN, Material, Simulation, StabilityError, make_state
+from tpmsflow.dem.neighbors import brute_force_pairs
+
+
+def gas_in_frozen_box(n_side=10, speed=0.2, seed=0, walls=True):
+    """n_side^3 free spheres on a loose lattice with random velocities, inside a closed box of
+    frozen spheres (walls=True) or alone (walls=False)."""
+    rng = np.random.default_rng(seed)
+    spacing = 1.6 * D
+    g = (np.arange(n_side) + 0.5) * spacing
+    free = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    free += rng.uniform(-0.2, 0.2, free.shape) * D
+    vel = rng.normal(0, speed / np.sqrt(3), free.shape)
+    vel -= vel.mean(0)
+    edge = n_side * spacing
+    pos, kind, v = [free], [np.full(len(free), FREE)], [vel]
+    if walls:
+        s = np.arange(-0.5 * D, edge + 0.6 * D, 0.9 * D)
+        a, b = np.meshgrid(s, s, indexing="ij")
+        a, b = a.ravel(), b.ravel()
+        faces = []
+        for c in (-0.5 * D, edge + 0.5 * D):
+            faces += [np.stack([np.full_like(a, c), a, b], 1), np.stack([a, np.full_like(a, c), b], 1),
+                      np.stack([a, b, np.full_like(a, c)], 1)]
+        wall = np.unique(np.round(np.concatenate(faces) / (1e-3 * D)).astype(np.int64), axis=0) * (1e-3 * D)
+        pos.append(wall)
+        kind.append(np.full(len(wall), FROZEN))
+        v.append(np.zeros_like(wall))
+    st = make_state(np.concatenate(pos), R, kind=np.concatenate(kind), velocity=np.concatenate(v))
+    return st, (-3 * D,) * 3, (edge + 3 * D,) * 3
+
+
+def test_energy_conserved_elastic_frictionless_gas():
+    st, lo, hi = gas_in_frozen_box(10)
+    sim = Simulation(st, lo, hi, Material(restitution=1.0, friction=0.0), dt=1e-7,
+                     gravity=(0, 0, 0))
+    e0 = sim.kinetic_energy() + sim.potential_energy()
+    energies = []
+    sim.run(10000, callback=lambda s: energies.append(s.kinetic_energy() + s.potential_energy()),
+            every=500)
+    assert sim.n_free >= 1000 and sim.n_inside == sim.n_free
+    collisions = sim.rebuilds
+    assert collisions > 5
+    drift = np.abs(np.array(energies) - e0).max() / e0
+    assert drift < 1e-4
+
+
+def test_momentum_conserved_without_walls_and_gravity():
+    st, _, _ = gas_in_frozen_box(8, walls=False)
+    sim = Simulation(st, *BIG, Material(restitution=0.5, friction=0.5, cohesion=35e3),
+                     dt=1e-6, gravity=(0, 0, 0))
+    p0 = (sim.mass[:, None] * sim.v).sum(0)
+    sim.run(3000)
+    assert len(sim.contacts()["overlap"]) > 0 and sim.n_free == sim.n_initial_free
+    p1 = (sim.mass[:, None] * sim.v).sum(0)
+    scale = (sim.mass[:, None] * np.abs(sim.v)).sum()
+    assert np.abs(p1 - p0).max() < 1e-13 * scale
+
+
+def test_newton_third_law_bitwise():
+    """Contact forces cancel pairwise: sum of (F - m g) over a free-only scene is round-off."""
+    st, _, _ = gas_in_frozen_box(8, walls=False, speed=0.3)
+    sim = Simulation(st, *BIG, Material(cohesion=35e3), dt=1e-6, gravity=(0, 0, -9.81))
+    sim.run(2000)
+    c = sim.contacts()
+    assert len(c["overlap"]) > 10
+    net = (sim.f - sim.mass[:, None] * sim.g).sum(0)
+    assert np.abs(net).max() < 1e-12 * np.abs(c["total_force"]).sum()
+
+
+@pytest.mark.nojit_ok
+def test_free_fall_exact():
+    x0 = np.array([[0.0, 0.0, 1e-3], [5 * D, 0.0, 0.5e-3]])
+    v0 = np.array([[0.1, 0.0, 0.05], [0.0, -0.2, 0.0]])
+    st = make_state(x0, R, velocity=v0)
+    sim = Simulation(st, (-1, -1, -1), (1, 1, 1), dt=1e-6)
+    sim.run(1000)
+    t = sim.time
+    g = np.array([0.0, 0.0, -9.81])
+    i = sim.by_id([0, 1])
+    np.testing.assert_allclose(sim.x[i], x0 + v0 * t + 0.5 * g * t**2, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(sim.v[i], v0 + g * t, rtol=0, atol=1e-14)
+    assert np.all(sim.w == 0)
+
+
+def random_spheres(rng, n, box, rmin, rmax, fixed=()):
+    """Random sequential addition of n non-overlapping spheres in [0, box]^3 (after ``fixed``)."""
+    pos, rad = [p for p, _ in fixed], [r for _, r in fixed]
+    while len(pos) < n + len(fixed):
+        p, r = rng.uniform(0, box, 3), rng.uniform(rmin, rmax)
+        if all(np.linalg.norm(p - q) >= r + s for q, s in zip(pos, rad)):
+            pos.append(p)
+            rad.append(r)
+    return np.array(pos[len(fixed):]), np.array(rad[len(fixed):])
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_neighbor_list_equals_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    n, nw, box = 300, 120, 10 * D
+    # 10 on box faces, 10 outside, then the rest; no sphere touches another, so nothing moves
+    special = []
+    for k in range(20):
+        while True:
+            p = rng.uniform(0, box, 3)
+            p[[0, 2, 1, 0][k // 5]] = [0.0, box, -0.3 * D, box + 0.1 * D][k // 5]
+            if all(np.linalg.norm(p - q) >= 1.0 * D for q in special):
+                special.append(p)
+                break
+    fixed = [(p, 0.4 * D) for p in special]
+    xw, radw = random_spheres(rng, nw, box, R, R, fixed=fixed)
+    rest, rrest = random_spheres(rng, n - 20, box, 0.3 * D, 0.5 * D,
+                                 fixed=fixed + list(zip(xw, radw)))
+    x = np.concatenate([np.array(special), rest])
+    rad = np.concatenate([np.full(20, 0.4 * D), rrest])
+    pos = np.concatenate([x, xw])
+    st = make_state(pos, np.concatenate([rad, radw]),
+                    kind=np.r_[np.full(n, FREE), np.full(nw, FROZEN)])
+    sim = Simulation(st, np.zeros(3), np.full(3, box), dt=1e-9, gravity=(0, 0, 0),
+                     skin=0.3 * D, max_overlap=0.99)
+
+    def check():
+        got_f = {(int(sim.pid[i]), int(sim.pid[j])) for i in range(sim.n_free)
+                 for j in sim.nbf[sim.offf[i]:sim.offf[i + 1]]}
+        got_w = {(int(sim.pid[i]), int(sim.pidw[j])) for i in range(sim.n_free)
+                 for j in sim.nbw[sim.offw[i]:sim.offw[i + 1]]}
+        ref_f = {(int(sim.pid[i]), int(sim.pid[j])) for i, j in
+                 brute_force_pairs(sim.x, sim.radius, sim.x, sim.radius, sim.skin, True)}
+        ref_w = {(int(sim.pid[i]), int(sim.pidw[j])) for i, j in
+                 brute_force_pairs(sim.x, sim.radius, sim.xw, sim.radw, sim.skin, False)}
+        assert got_f == ref_f and got_w == ref_w
+        assert len(ref_f) > 50 and len(ref_w) > 20
+
+    check()
+    # the ten particles outside are flagged at the first step and removed at the next rebuild
+    sim.run(1)
+    assert sim.n_inside == n - 10 and sim.n_evacuated == 10
+    sim._rebuild()
+    assert sim.n_free == n - 10 and sim.n_removed == 10
+    ex = sim.exits()
+    assert dict(zip(ex["id"].tolist(), ex["face"].tolist())) == {
+        **{i: 2 for i in range(10, 15)}, **{i: 1 for i in range(15, 20)}}
+    check()
+
+
+def draining_box(n_side=10, seed=1):
+    """A loose block of free spheres above an open floor (nothing stops them)."""
+    st, lo, hi = gas_in_frozen_box(n_side, speed=0.05, seed=seed, walls=False)
+    edge = np.asarray(hi) - 3 * D
+    return st, np.zeros(3), edge
+
+
+def test_mass_conservation_and_exit_faces():
+    st, lo, hi = draining_box()
+    sim = Simulation(st, lo, hi, Material(cohesion=10e3), dt=1e-6)
+    n0 = sim.n_initial_free
+    records = []
+
+    def sample(s):
+        records.append((s.n_inside, s.n_evacuated))
+
+    sim.run(20000, callback=sample, every=1000)
+    inside, evac = np.array(records).T
+    assert np.all(inside + evac == n0)
+    assert np.all(np.diff(inside) <= 0)
+    assert evac[-1] > 0.5 * n0
+    ex = sim.exits()
+    assert len(ex["id"]) == evac[-1] == sim.exits_per_face().sum()
+    faces = sim.exits_per_face()
+    assert faces.argmax() == 4 and faces[4] > 0.5 * evac[-1]  # mostly through the bottom (-z)
+    assert np.all(np.diff(np.sort(ex["time"])) >= 0) and ex["time"].max() <= sim.time
+
+
+def test_particle_leaving_through_side_and_top():
+    x = [[0.5 * D, 5 * D, 5 * D], [5 * D, 5 * D, 9.5 * D], [8 * D, 8 * D, 10 * D]]
+    v = [[-0.5, 0, 0], [0, 0, 0.5], [0, 0, 0]]
+    st = make_state(x, R, velocity=v)
+    sim = Simulation(st, (0, 0, 0), (10 * D,) * 3, dt=1e-6, gravity=(0, 0, 0))
+    assert sim.n_inside == 3  # a centre exactly on a face is inside
+    sim.run(200)
+    ex = sim.exits()
+    faces = dict(zip(ex["id"].tolist(), ex["face"].tolist()))
+    assert faces == {0: 0, 1: 5}
+    assert ex["time"][list(ex["id"]).index(0)] == pytest.approx(0.5 * D / 0.5, abs=2e-6)
+
+
+def dense_pack(n_target=3000):
+    import sys, pathlib
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "benchmarks"))
+    from scenes import settling_pack
+    return settling_pack(n_target, spacing=1.0, jitter=0.02)
+
+
+def test_stability_guard_fires_for_large_dt():
+    st, lo, hi = dense_pack()
+    sim = Simulation(st, lo, hi, Material(), dt=20e-6)
+    with pytest.raises(StabilityError) as err:
+        sim.run(2000)
+    e = err.value
+    assert e.limit in (0.15, 0.5 * sim.skin)
+    assert e.value > e.limit
+    msg = str(e)
+    assert f"particle id {e.particle_id}" in msg and "reduce dt" in msg and "step" in msg
+    assert np.all(np.isfinite(sim.x))
+
+
+def test_stability_guard_quiet_at_nominal_dt():
+    st, lo, hi = dense_pack()
+    sim = Simulation(st, lo, hi, Material(cohesion=35e3), dt=1e-6)
+    sim.run(2000)
+    assert sim.max_overlap() < 0.05 * D
+
+
+def test_bitwise_identical_one_and_two_threads():
+    import numba
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 Numba threads")
+    out = []
+    for th in (1, 2):
+        st, lo, hi = dense_pack(2000)
+        sim = Simulation(st, lo, hi, Material(cohesion=35e3), dt=1e-6, n_threads=th)
+        sim.run(1500)
+        out.append((sim.pid.copy(), sim.x.copy(), sim.v.copy(), sim.w.copy(), sim.histf.copy()))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    for a, b in zip(*out):
+        assert np.array_equal(a, b)
