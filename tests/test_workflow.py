@@ -55,10 +55,10 @@ def job_counts(dry_run_output: str) -> dict[str, int]:
     return counts
 
 
-def test_dry_run_default_config():
-    proc = snakemake("-n", configfile=None)
+def test_dry_run_default_config(tmp_path):
+    proc = snakemake("-n", workdir=tmp_path, configfile=ROOT / "config" / "config.yaml")
     counts = job_counts(proc.out)
-    assert counts.get("discharge", 0) >= 4 and counts.get("figure_retention_vs_kc") == 1
+    assert counts["discharge"] >= 4 and counts["figure_retention_vs_kc"] == 1
 
 
 def test_dry_run_paper_config(tmp_path):

@@ -115,8 +115,9 @@ def plot_kinematics(ds: xr.Dataset, geometry: str, k_c: float, seed: int | None 
     n = run.sizes["snapshot"]
     ncol = 3 if n > 2 else n
     nrow = int(np.ceil(n / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol + 0.8, 3.2 * nrow), squeeze=False,
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.0 * ncol + 1.0, 3.3 * nrow + 0.4), squeeze=False,
                              constrained_layout=True, sharex=True, sharey=True)
+    fig.get_layout_engine().set(h_pad=0.08, hspace=0.06)
     d = float(ds["d"].values)
     size = (72.0 * 2.6 * d / L) ** 2  # marker diameter [pt] ~ particle diameter on a ~2.6 inch wide panel
     sx, sz = run["shell_slab_x"].values, run["shell_slab_z"].values

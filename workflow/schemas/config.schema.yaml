@@ -250,14 +250,14 @@ properties:
         type: number
         exclusiveMinimum: 0
         maximum: 1
-        default: 0.05
+        default: 0.04
       overlap_bins:
         description: number of equal-width overlap bins from 0
         unit: "1"
         type: integer
         minimum: 1
         maximum: 10000
-        default: 100
+        default: 200
       force_max_over_weight:
         description: upper edge of the contact force histogram, |F| / F_g
         unit: "1"
@@ -271,7 +271,7 @@ properties:
         type: integer
         minimum: 1
         maximum: 10000
-        default: 100
+        default: 200
   figures:
     description: which runs get the per-run figures (kinematics and contact histograms)
     unit: "-"

@@ -1,0 +1,57 @@
+# Default sweep: `snakemake --cores 2` finishes in about 20 min on the 2-core development machine
+# (measured, with other work running; see README). Every key: workflow/schemas/config.schema.yaml.
+#
+# Why these values, and how far this is from the paper (config/paper.yaml is the paper's study):
+# - L = 30 d instead of the paper's 100 d: 27x fewer particles (about 32 000 in the packing,
+#   12 300 powder in Schwarz-P, 10 000 in Gyroid, against 4-5.5e5) and, at the same t*, 1.8x fewer
+#   steps. Measured on this machine at 1-2e6 particle-steps/s per job: a k_c = 0 run to t* = 8.25
+#   takes 4 min, a cohesive run that arrests 2 min; L = 40 d would take 2.7x as long and not fit
+#   in 30 min with two seeds.
+# - The cost of the small cell: its necks are 3.3x narrower in particle diameters, and the
+#   paper's 4 d level-set shell takes a larger share of the cell (about 37 % of the packing's
+#   particles in Schwarz-P, 23 % in Gyroid). Measured: Schwarz-P at k_c = 0 keeps 1.35 % at
+#   t* = 8.25 (paper at 100 d: 0.31 %); Gyroid at k_c = 35 kJ m-3 arrests near 99 % retained
+#   before t* = 1 (paper: 22 %). Cohesive retention here is therefore an upper bound, not the
+#   paper's number: the jamming the small cell adds is the effect the issue warns about.
+# - Time in t* so the run covers the paper's normalised window: 8.25 t* is the paper's 0.25 s at
+#   L = 100 d, sampled every 0.165 t* (the paper's 5 ms at L = 100 d); the snapshots are the
+#   paper's t*.
+# - Two geometries (the paper's kinematics figures are Schwarz-P and Gyroid), k_c = 0 and
+#   35 kJ m-3 (the paper's two detailed cases), two packing seeds for a first spread.
+geometries: [schwarz_p, gyroid]
+k_c: [0, 35]          # kJ m-3
+L_over_d: 30          # paper: 100
+seeds: [1, 2]
+particle:
+  diameter: 4.5e-05   # m
+  density: 7980.0     # kg m-3
+  phi: 0.62
+shell:
+  rule: level_set     # the paper's C3 <= f <= C2
+  thickness_over_d: 4
+  side: negative
+material:
+  young: 2.11e+06     # Pa
+  poisson: 0.3
+  restitution: 0.64
+  friction: 0.5
+run:
+  time_unit: t_star
+  duration: 8.25          # t* (the paper's 0.25 s at L = 100 d); 0.137 s at L = 30 d
+  sample_interval: 0.165  # t* (the paper's 5 ms at L = 100 d); 2.7 ms at L = 30 d
+  dt: 1.0e-06             # s
+  threads: 1              # two runs side by side on two cores
+  progress_interval: 30   # s of wall time between progress lines
+early_stop:
+  enabled: true
+  window_t_star: 0.5        # no exit for 0.5 t* ...
+  kinetic_energy_ratio: 0.01  # ... and KE per particle below 0.01 m g d: arrested
+snapshots_t_star: [0.165, 0.825, 1.49, 2.15, 2.81, 3.47]
+histograms:
+  overlap_max_over_d: 0.04   # bins of 2e-4 d
+  overlap_bins: 200
+  force_max_over_weight: 1000  # bins of 5 F_g
+  force_bins: 200
+figures:
+  detail_geometries: []   # all
+  detail_k_c: []          # all
