@@ -18,7 +18,8 @@ Scenes
     ``dense``:   our own random packing (``tpmsflow.packing.make_packing``, phi = 0.62) of ~N
                  spheres, cut as a cube and set on the floor, settled by our engine for
                  ``--settle`` steps without cohesion (not timed); every code then starts from that
-                 settled bed (positions, velocities and spins; no contact history: the data file
+                 settled bed (above 100k particles the settling uses Δt = 2 µs, e = 0.3 and half
+                 the steps, to save time; positions, velocities and spins; no contact history: the data file
                  cannot carry it, so every code starts with empty springs). The SJKR case starts
                  from the same non-cohesive bed.
     ``falling``: FCC lattice at spacing 1.08 d (jitter 0.03 d, as /work/shared/peers/make_packing.py),
@@ -94,8 +95,15 @@ def ensure_peers(install: bool = True) -> dict:
 
 
 # ---------------------------------------------------------------------------------- scenes
-def _settle(state, lo, hi, steps, threads):
-    sim = Simulation(state, lo, hi, Material(), dt=params.DT, skin=SKIN, n_threads=threads)
+#: above this many particles the bed is settled faster (a preparation, not a benchmark): Δt = 2 µs
+#: (a contact still spans 7-11 steps) and e = 0.3, for half the steps; measured on 200k
+FAST_SETTLE_N = 100_000
+
+
+def _settle(state, lo, hi, steps, threads, fast=False):
+    mat = Material(restitution=0.3) if fast else Material()
+    sim = Simulation(state, lo, hi, mat, dt=2 * params.DT if fast else params.DT, skin=SKIN,
+                     n_threads=threads)
     sim.run(steps)
     return sim
 
@@ -153,7 +161,10 @@ def settle_steps(n, settle=0):
 def build_scene(n, scene, workdir: Path, settle: int, threads: int) -> dict:
     """Arrays of the scene (all particles: free first, then frozen) + its data file, cached."""
     settle = settle_steps(n, settle)
-    tag = f"{scene}_{n}" + (f"_settle{settle}" if scene == "dense" else "")
+    fast = n >= FAST_SETTLE_N
+    if fast:
+        settle //= 2
+    tag = f"{scene}_{n}" + (f"_settle{settle}" + ("_fast" if fast else "") if scene == "dense" else "")
     npz, data = workdir / f"scene_{tag}.npz", workdir / f"data.{tag}"
     if npz.exists() and data.exists():
         z = dict(np.load(npz))
@@ -171,12 +182,12 @@ def build_scene(n, scene, workdir: Path, settle: int, threads: int) -> dict:
     info = ""
     if scene == "dense" and settle > 0:
         t0 = time.perf_counter()
-        sim = _settle(state, lo, hi, settle, threads)
+        sim = _settle(state, lo, hi, settle, threads, fast)
         assert sim.n_inside == sim.n_initial_free, "a particle left the box while settling"
         rows = np.searchsorted(state.pid, sim.pid)  # pid are 0..N-1 in state order
         x[rows], v[rows], w[rows] = sim.x, sim.v, sim.w
         ke = sim.kinetic_energy()
-        info = (f"settled {settle} steps in {time.perf_counter() - t0:.0f} s: KE = {ke:.3e} J "
+        info = (f"settled {settle} steps" + (" (dt 2 us, e 0.3)" if fast else "") + f" in {time.perf_counter() - t0:.0f} s: KE = {ke:.3e} J "
                 f"({ke / (sim.n_free * params.particle_weight() * D):.2e} m g d per particle)")
         print(f"# {tag}: {info}", flush=True)
     order = np.concatenate([np.flatnonzero(free), np.flatnonzero(~free)])
