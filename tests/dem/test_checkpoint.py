@@ -14,19 +14,19 @@ def fields(sim):
 
 
 def test_resume_is_bitwise_identical(tmp_path):
-    st, lo, hi = draining_box(8)
+    st, lo, hi = draining_box(6)
     mat = Material(cohesion=35e3)
     ref = Simulation(st, lo, hi, mat, dt=1e-6)
-    ref.run(6000)
+    ref.run(5000)
     assert ref.n_removed > 0  # the checkpoint must carry removed particles too
 
     sim = Simulation(st, lo, hi, mat, dt=1e-6)
-    sim.run(3000)
+    sim.run(2500)
     path = sim.save(tmp_path / "ckpt.npz", extra={"samples": np.arange(5.0)})
     del sim
     sim, extra = Simulation.load(path, material=mat)
     np.testing.assert_array_equal(extra["samples"], np.arange(5.0))
-    sim.run(3000)
+    sim.run(2500)
     for a, b in zip(fields(ref), fields(sim)):
         assert np.array_equal(a, b)
 

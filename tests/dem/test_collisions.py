@@ -98,8 +98,8 @@ def sjkr_root(kc):
 def test_sjkr_equilibrium_overlap(kc):
     d_eq = sjkr_root(kc)
     # start at rest 5 % beyond the equilibrium overlap; damping settles the pair onto it
-    sim = pair(0.0, e=0.64, mu=0.5, kc=kc, dt=2e-7, gap=-1.05 * d_eq)
-    sim.run(100000)
+    sim = pair(0.0, e=0.64, mu=0.5, kc=kc, dt=5e-7, gap=-1.05 * d_eq)
+    sim.run(20000)  # ~500 contact periods: the damped oscillation has died out
     c = sim.contacts()
     assert c["overlap"][0] == pytest.approx(d_eq, rel=1e-6)
 

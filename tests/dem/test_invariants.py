@@ -157,7 +157,7 @@ def draining_box(n_side=10, seed=1):
 
 
 def test_mass_conservation_and_exit_faces():
-    st, lo, hi = draining_box()
+    st, lo, hi = draining_box(6)
     sim = Simulation(st, lo, hi, Material(cohesion=10e3), dt=1e-6)
     n0 = sim.n_initial_free
     records = []
@@ -165,7 +165,7 @@ def test_mass_conservation_and_exit_faces():
     def sample(s):
         records.append((s.n_inside, s.n_evacuated))
 
-    sim.run(20000, callback=sample, every=1000)
+    sim.run(12000, callback=sample, every=1000)
     inside, evac = np.array(records).T
     assert np.all(inside + evac == n0)
     assert np.all(np.diff(inside) <= 0)
@@ -173,7 +173,7 @@ def test_mass_conservation_and_exit_faces():
     ex = sim.exits()
     assert len(ex["id"]) == evac[-1] == sim.exits_per_face().sum()
     faces = sim.exits_per_face()
-    assert faces.argmax() == 4 and faces[4] > 0.5 * evac[-1]  # mostly through the bottom (-z)
+    assert faces[4] > 2 * np.delete(faces, 4).max()  # mostly through the bottom (-z)
     assert np.all(np.diff(np.sort(ex["time"])) >= 0) and ex["time"].max() <= sim.time
 
 

@@ -143,6 +143,7 @@ class Simulation:
         self._recf = self._recw = _EMPTY_REC
         self._rebuild()
         self._forces(record=True)
+        self._guard()  # refuses an initial state with overlaps above the limit
 
     # ------------------------------------------------------------------ internals
     def _set_threads(self):
