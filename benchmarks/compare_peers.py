@@ -54,6 +54,7 @@ import json
 import os
 import platform
 import re
+import resource
 import shutil
 import statistics
 import subprocess
@@ -321,15 +322,18 @@ def run_peer(code, cores, scene, kc, steps, workdir: Path, check=False, timeout=
         exe = ["mpirun", "-np", str(cores), "--bind-to", "core", *exe]
     env = dict(os.environ, **MPI_ENV)
     t0 = time.perf_counter()
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     p = subprocess.run(exe, capture_output=True, text=True, env=env, timeout=timeout, cwd=workdir)
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     wall = time.perf_counter() - t0
+    cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)  # all ranks + mpirun
     out = p.stdout + p.stderr
     m = _LOOP.search(out)
     if p.returncode != 0 or m is None:
         tail = "\n".join(out.splitlines()[-25:])
         raise RuntimeError(f"{code} failed (rc {p.returncode}): {' '.join(exe)}\n{tail}")
     loop, atoms = float(m.group(1)), int(m.group(4))
-    res = {"loop_s": loop, "wall_s": wall, "atoms_end": atoms}
+    res = {"loop_s": loop, "wall_s": wall, "cpu_s": cpu, "atoms_end": atoms}
     # last thermo row
     lines = out[:m.start()].splitlines()
     hdr = max(i for i, ln in enumerate(lines) if ln.split()[:1] == ["Step"])
@@ -356,15 +360,15 @@ def run_ours(cores, scene, kc, steps) -> dict:
                        angular_velocity=scene["w"])
     sim = Simulation(state, scene["lo"], scene["hi"], Material(cohesion=kc), dt=params.DT,
                      skin=SKIN, n_threads=cores)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sim.run(steps)
-    loop = time.perf_counter() - t0
+    loop, cpu = time.perf_counter() - t0, time.process_time() - c0
     c = sim.contacts()
     jf = np.asarray(c["j_frozen"], bool)
     m = sim.mass[: sim.n_free]
     ke_t = 0.5 * float(np.sum(m * np.sum(sim.v**2, axis=1)))
     ke_r = 0.5 * float(np.sum(0.4 * m * sim.radius**2 * np.sum(sim.w**2, axis=1)))
-    return {"loop_s": loop, "atoms_end": sim.n_inside + int((kind == FROZEN).sum()),
+    return {"loop_s": loop, "cpu_s": cpu, "atoms_end": sim.n_inside + int((kind == FROZEN).sum()),
             "ke_trans": ke_t, "ke_rot": ke_r,
             "sum_contacts": float(2 * np.count_nonzero(~jf) + np.count_nonzero(jf)),
             "rebuilds": sim.rebuilds}
@@ -434,6 +438,12 @@ def bench(args, workdir):
         nfree = int((scene["kind"] == FREE).sum())
         steps = args.steps or default_steps(n)
         rates = {(c, k): [] for c in codes for k in args.cores}
+        cpu_rates = {(c, k): [] for c in codes for k in args.cores}
+        # CPU time of the peers' setup (start-up, read_data, first neighbour build and forces),
+        # measured with a 0-step run and subtracted from each run's CPU time
+        setup_cpu = {(c, k): (0.0 if c == "ours" else statistics.median(
+            run_peer(c, k, scene, kc, 0, workdir)["cpu_s"] for _ in range(2)))
+            for c in codes for k in args.cores}
         print(f"# case N = {nfree} {scene_name} k_c = {kc / 1e3:g} kJ/m3, {steps} steps, "
               f"{machine_line()}", flush=True)
         for rep in range(args.repeats):
@@ -444,12 +454,17 @@ def bench(args, workdir):
                     r = (run_ours(k, scene, kc, steps) if code == "ours"
                          else run_peer(code, k, scene, kc, steps, workdir))
                     rate = nfree * steps / r["loop_s"]
+                    cpu_rate = nfree * steps / max(r["cpu_s"] - setup_cpu[(code, k)], 1e-9)
                     rates[(code, k)].append(rate)
+                    cpu_rates[(code, k)].append(cpu_rate)
                     print(f"#   rep {rep} {code:9s} {k} core(s): {r['loop_s']:.2f} s  "
-                          f"{rate:.3e} p-steps/s  load {os.getloadavg()[0]:.2f}", flush=True)
+                          f"{rate:.3e} p-steps/s  ({cpu_rate:.3e} per CPU-s)  "
+                          f"load {os.getloadavg()[0]:.2f}", flush=True)
         med = {f"{c}@{k}": statistics.median(v) for (c, k), v in rates.items()}
         results.append({"n": nfree, "scene": scene_name, "kc": kc, "steps": steps,
                         "median": med, "all": {f"{c}@{k}": v for (c, k), v in rates.items()},
+                        "median_cpu": {f"{c}@{k}": statistics.median(v) for (c, k), v in cpu_rates.items()},
+                        "setup_cpu_s": {f"{c}@{k}": v for (c, k), v in setup_cpu.items()},
                         "machine": machine_line(), "date": dt.datetime.now().isoformat(timespec="minutes")})
         (workdir / "results.json").write_text(json.dumps(results, indent=1))
         summarize(results, args.cores)
@@ -470,8 +485,22 @@ def summarize(results, cores):
                 f"{med.get(f'ours@{k}', np.nan) / med[f'{c}@{k}']:.2f}x @{k}" for k in cores))
             print(f"| {r['n']} | {r['scene']} | {r['kc'] / 1e3:g} | {c} | "
                   + " | ".join(f"{v:.3e}" for v in vals) + f" | {sc:.2f} | {ratio} |")
+    print("\nPer CPU-second (CPU time of all ranks/threads, peers' setup subtracted; robust to a "
+          "loaded machine, not a wall-clock rate):")
+    print("| N free | scene | k_c [kJ/m3] | code | " + " | ".join(f"{k} core [p-steps/CPU-s]" for k in cores)
+          + " | ours / this code |")
+    print("|---" * (5 + len(cores)) + "|")
+    for r in results:
+        med = r.get("median_cpu", {})
+        codes = sorted({key.split("@")[0] for key in med}, key=CODES.index)
+        for c in codes:
+            vals = [med.get(f"{c}@{k}", np.nan) for k in cores]
+            ratio = ("" if c == "ours" else ", ".join(
+                f"{med.get(f'ours@{k}', np.nan) / med[f'{c}@{k}']:.2f}x @{k}" for k in cores))
+            print(f"| {r['n']} | {r['scene']} | {r['kc'] / 1e3:g} | {c} | "
+                  + " | ".join(f"{v:.3e}" for v in vals) + f" | {ratio} |")
     # goals
-    print("\nGoals (issue 5):")
+    print("\nGoals (issue 5), wall-clock medians:")
     for r in results:
         med = r["median"]
         for k in cores:
