@@ -1,9 +1,12 @@
-"""Engine benchmark (issue 2): a dense pack of N free spheres settling on a frozen floor.
+"""Engine benchmark (issue 2): a dense random pack (phi = 0.62, tpmsflow.packing) of N free
+spheres settling under gravity in an open box of frozen spheres.
 
 SPEC material, dt = 1 us, N in {10k, 50k, 200k}, k_c in {0, 35} kJ/m3, 1 and 2 threads.
 Each case is first settled (``--settle`` steps, not timed; compile time excluded), then timed
 over ``--steps`` steps, ``--repeats`` times, alternating thread counts. Prints the median
-particle-steps per second, mean contacts per particle, rebuilds per 1000 steps and peak RSS.
+particle-steps per second (wall clock; and per CPU-second of the process, which is less
+sensitive to other load on the machine), mean contacts per particle, rebuilds per 1000 steps
+and peak RSS.
 
     python benchmarks/bench_engine.py                # full table (~15 min on 2 cores)
     python benchmarks/bench_engine.py --n 10000 --repeats 3
@@ -23,7 +26,7 @@ import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import settling_pack  # noqa: E402
+from scenes import random_pack_in_box, settling_pack  # noqa: E402
 
 from tpmsflow.dem import Material, Simulation  # noqa: E402
 
@@ -33,23 +36,26 @@ def peak_rss_mb() -> float:
 
 
 def bench_case(n, kc, threads, settle, steps, repeats):
-    state, lo, hi = settling_pack(n, spacing=1.02, jitter=0.01)
+    state, lo, hi = random_pack_in_box(n)
     sim = Simulation(state, lo, hi, Material(cohesion=kc), dt=1e-6, n_threads=max(threads))
     sim.run(settle)
     rates = {t: [] for t in threads}
+    cpu_rates = {t: [] for t in threads}
     contacts, rebuilds = [], []
     for _ in range(repeats):
         for t in threads:  # alternate thread counts so drifts of the machine hit both alike
             sim.n_threads = t
             r0, p0 = sim.rebuilds, sim.particle_steps
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             sim.run(steps)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             rates[t].append((sim.particle_steps - p0) / wall)
+            cpu_rates[t].append((sim.particle_steps - p0) / cpu)
             rebuilds.append(1000.0 * (sim.rebuilds - r0) / steps)
             contacts.append(2.0 * len(sim.contacts()["overlap"]) / sim.n_free)
     return {
         "n": sim.n_free, "kc": kc, "rates": {t: float(np.median(v)) for t, v in rates.items()},
+        "cpu_rates": {t: float(np.median(v)) for t, v in cpu_rates.items()},
         "contacts": float(np.mean(contacts)), "rebuilds": float(np.mean(rebuilds)),
         "rss_mb": peak_rss_mb(),
     }
@@ -60,7 +66,7 @@ def main(argv=None):
     ap.add_argument("--n", type=int, nargs="+", default=[10_000, 50_000, 200_000])
     ap.add_argument("--kc", type=float, nargs="+", default=[0.0, 35e3], help="[J m-3]")
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    ap.add_argument("--settle", type=int, default=3000)
+    ap.add_argument("--settle", type=int, default=2000)
     ap.add_argument("--steps", type=int, default=500)
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)
@@ -70,15 +76,18 @@ def main(argv=None):
     print(f"# bench_engine {dt.date.today()} on {platform.node()} ({platform.processor() or platform.machine()}), "
           f"numba {numba.__version__}, {numba.config.NUMBA_NUM_THREADS} threads available")
     print("| N | k_c [kJ/m3] | " + " | ".join(f"{t} thr [p-steps/s]" for t in args.threads)
-          + " | speed-up | contacts/particle | rebuilds/1000 steps | peak RSS [MB] |")
-    print("|---" * (6 + len(args.threads)) + "|")
+          + " | speed-up | " + " | ".join(f"{t} thr per CPU-s" for t in args.threads)
+          + " | contacts/particle | rebuilds/1000 steps | peak RSS [MB] |")
+    print("|---" * (6 + 2 * len(args.threads)) + "|")
     for n in args.n:
         for kc in args.kc:
             r = bench_case(n, kc, args.threads, args.settle, args.steps, args.repeats)
             rates = [r["rates"][t] for t in args.threads]
             sp = rates[-1] / rates[0] if len(rates) > 1 else 1.0
+            cpu = [r["cpu_rates"][t] for t in args.threads]
             print(f"| {r['n']} | {kc / 1e3:g} | " + " | ".join(f"{x:.3e}" for x in rates)
-                  + f" | {sp:.2f} | {r['contacts']:.2f} | {r['rebuilds']:.1f} | {r['rss_mb']:.0f} |",
+                  + f" | {sp:.2f} | " + " | ".join(f"{x:.3e}" for x in cpu)
+                  + f" | {r['contacts']:.2f} | {r['rebuilds']:.1f} | {r['rss_mb']:.0f} |",
                   flush=True)
 
 

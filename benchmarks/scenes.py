@@ -51,3 +51,55 @@ def settling_pack(n_target, seed=0, d=D_PARTICLE, spacing=1.08, jitter=0.03):
     lo = pos.min(axis=0) - 5 * d
     hi = pos.max(axis=0) + 5 * d
     return state, lo, hi
+
+
+def frozen_box_walls(lo, hi, d=D_PARTICLE, top=False):
+    """Square lattices (spacing d) of frozen spheres one diameter outside [lo, hi] (so a free
+    centre anywhere in [lo, hi] does not overlap them): floor, four sides, and optionally a lid.
+    Returns (M, 3) positions [m]."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    walls = []
+    for axis in range(3):
+        sides = [(lo[axis] - d)] + ([hi[axis] + d] if (axis < 2 or top) else [])
+        a, b = [ax for ax in range(3) if ax != axis]
+        ua = np.arange(lo[a] - d, hi[a] + 1.5 * d, d)
+        ub = np.arange(lo[b] - d, hi[b] + 1.5 * d, d)
+        ga, gb = np.meshgrid(ua, ub, indexing="ij")
+        for c in sides:
+            p = np.empty((ga.size, 3))
+            p[:, axis], p[:, a], p[:, b] = c, ga.ravel(), gb.ravel()
+            walls.append(p)
+    w = np.concatenate(walls)
+    # drop duplicates along the edges
+    key = np.round(w / (1e-3 * d)).astype(np.int64)
+    _, idx = np.unique(key, axis=0, return_index=True)
+    return w[np.sort(idx)]
+
+
+def random_pack_in_box(n_target, seed=0, d=D_PARTICLE, cache=None):
+    """A relaxed random packing (phi = 0.62, tpmsflow.packing) of ~n_target spheres in a cube,
+    inside an open-topped box of frozen spheres; gravity makes it a dense settled bed.
+
+    Returns (state, box_lo, box_hi). Packings are cached as .npz under ``cache``.
+    """
+    from pathlib import Path
+
+    from tpmsflow.packing import make_packing
+    from tpmsflow.params import PHI
+
+    L = (n_target * np.pi / (6 * PHI)) ** (1 / 3) * d
+    cache = Path(cache or Path(__file__).resolve().parent / ".cache")
+    f = cache / f"pack_{n_target}_{seed}.npz"
+    if f.exists():
+        pos = np.load(f)["position"]
+    else:
+        ds = make_packing(L, d=d, seed=seed)
+        pos = ds["position"].values
+        cache.mkdir(parents=True, exist_ok=True)
+        np.savez(f, position=pos)
+    a = L / 2
+    walls = frozen_box_walls((-a, -a, -a), (a, a, a), d)
+    allpos = np.concatenate([pos, walls])
+    kind = np.concatenate([np.full(len(pos), FREE), np.full(len(walls), FROZEN)])
+    state = make_state(allpos, d / 2, kind=kind)
+    return state, np.full(3, -a - 3 * d), np.full(3, a + 3 * d)

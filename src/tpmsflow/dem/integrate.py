@@ -16,7 +16,9 @@ import numpy as np
 from numba import njit, prange
 
 from .constants import N_CHUNKS, NO_EXIT, STATUS_DONE, STATUS_REBUILD, STATUS_STEP_GUARD
-from .contact import P_BETA, P_GSTAR, P_KC, P_MU, P_YSTAR, pair_force
+import math
+
+from .contact import P_GN, P_GSTAR, P_GT, P_KC, P_MU, P_YSTAR, pair_force
 
 
 @njit(parallel=True, cache=True)
@@ -29,8 +31,10 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     When ``record`` is true, ``recf[k]``/``recw[k]`` get (delta [m], normal force [N], |F| [N])
     of list entry k (delta = 0 for entries not in contact).
     """
-    yff, gff, bff, mff, kff = pff[P_YSTAR], pff[P_GSTAR], pff[P_BETA], pff[P_MU], pff[P_KC]
-    yfw, gfw, bfw, mfw, kfw = pfw[P_YSTAR], pfw[P_GSTAR], pfw[P_BETA], pfw[P_MU], pfw[P_KC]
+    yff, gff, mff, kff = pff[P_YSTAR], pff[P_GSTAR], pff[P_MU], pff[P_KC]
+    nff, tff = pff[P_GN], pff[P_GT]
+    yfw, gfw, mfw, kfw = pfw[P_YSTAR], pfw[P_GSTAR], pfw[P_MU], pfw[P_KC]
+    nfw, tfw = pfw[P_GN], pfw[P_GT]
     for i in prange(n):
         xi0 = x[i, 0]
         xi1 = x[i, 1]
@@ -64,11 +68,11 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
                 continue
             mj = mass[j]
             ms = mi * mj / (mi + mj)
-            cfx, cfy, cfz, ctx, cty, ctz, delta, fn, ftot = pair_force(
+            cfx, cfy, cfz, ctx, cty, ctz, delta, fn = pair_force(
                 dx, dy, dz, r2, ri, rad[j], ms,
                 v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
                 w[i, 0], w[i, 1], w[i, 2], w[j, 0], w[j, 1], w[j, 2],
-                histf, k, yff, gff, bff, mff, kff, dt)
+                histf, k, yff, gff, nff, tff, mff, kff, dt)
             fx += cfx
             fy += cfy
             fz += cfz
@@ -81,7 +85,7 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
             if record:
                 recf[k, 0] = delta
                 recf[k, 1] = fn
-                recf[k, 2] = ftot
+                recf[k, 2] = math.sqrt(cfx * cfx + cfy * cfy + cfz * cfz)
         for k in range(offw[i], offw[i + 1]):
             j = nbw[k]
             dx = xi0 - xw[j, 0]
@@ -100,11 +104,11 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
                     recw[k, 2] = 0.0
                 continue
             # a frozen partner is infinitely heavy: m* = m_i
-            cfx, cfy, cfz, ctx, cty, ctz, delta, fn, ftot = pair_force(
+            cfx, cfy, cfz, ctx, cty, ctz, delta, fn = pair_force(
                 dx, dy, dz, r2, ri, radw[j], mi,
                 v[i, 0], v[i, 1], v[i, 2],
                 w[i, 0], w[i, 1], w[i, 2], 0.0, 0.0, 0.0,
-                histw, k, yfw, gfw, bfw, mfw, kfw, dt)
+                histw, k, yfw, gfw, nfw, tfw, mfw, kfw, dt)
             fx += cfx
             fy += cfy
             fz += cfz
@@ -117,7 +121,7 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
             if record:
                 recw[k, 0] = delta
                 recw[k, 1] = fn
-                recw[k, 2] = ftot
+                recw[k, 2] = math.sqrt(cfx * cfx + cfy * cfy + cfz * cfz)
         f[i, 0] = fx
         f[i, 1] = fy
         f[i, 2] = fz
