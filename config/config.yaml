@@ -1,18 +1,21 @@
-# Default sweep: `snakemake --cores 2` finishes in about 20 min on the 2-core development machine
-# (measured, with other work running; see README). Every key: workflow/schemas/config.schema.yaml.
+# Default sweep: `snakemake --cores 2` took 22 min 53 s from scratch on the 2-core development
+# machine while other work kept its load average near 8 (the jobs got ~30 % of a core each); the
+# jobs' CPU time adds up to 10 min, so on an idle machine expect 6-8 min. See README, "Measured".
+# Every key, its unit, default and bounds: workflow/schemas/config.schema.yaml.
 #
 # Why these values, and how far this is from the paper (config/paper.yaml is the paper's study):
 # - L = 30 d instead of the paper's 100 d: 27x fewer particles (about 32 000 in the packing,
 #   12 300 powder in Schwarz-P, 10 000 in Gyroid, against 4-5.5e5) and, at the same t*, 1.8x fewer
-#   steps. Measured on this machine at 1-2e6 particle-steps/s per job: a k_c = 0 run to t* = 8.25
-#   takes 4 min, a cohesive run that arrests 2 min; L = 40 d would take 2.7x as long and not fit
-#   in 30 min with two seeds.
+#   steps. Measured per run (CPU time): Schwarz-P k_c = 0 to t* = 8.25 in 110 s, Gyroid k_c = 0
+#   in 35 s, a cohesive run that arrests near t* = 1-1.5 in 50-75 s; L = 40 d would cost 2.7x as
+#   much and not fit in 30 min with two seeds on a loaded machine.
 # - The cost of the small cell: its necks are 3.3x narrower in particle diameters, and the
-#   paper's 4 d level-set shell takes a larger share of the cell (about 37 % of the packing's
-#   particles in Schwarz-P, 23 % in Gyroid). Measured: Schwarz-P at k_c = 0 keeps 1.35 % at
-#   t* = 8.25 (paper at 100 d: 0.31 %); Gyroid at k_c = 35 kJ m-3 arrests near 99 % retained
-#   before t* = 1 (paper: 22 %). Cohesive retention here is therefore an upper bound, not the
-#   paper's number: the jamming the small cell adds is the effect the issue warns about.
+#   paper's 4 d level-set shell takes a larger share of the cell (23 % of the packing's
+#   particles in Schwarz-P, 37 % in Gyroid). Measured (mean +- spread of 2 seeds): at k_c = 0
+#   Schwarz-P keeps 1.4 +- 0.14 % at t* = 8.25 (paper at 100 d: 0.31 %), Gyroid 2.7 +- 0.12 %
+#   (paper: 0.79 %); at k_c = 35 kJ m-3 both arrest before t* = 1.5 with > 99 % retained
+#   (paper: 4.1 % and 22 %). Cohesive retention here is an upper bound, not the paper's number:
+#   the jamming the small cell adds is the effect the issue warns about.
 # - Time in t* so the run covers the paper's normalised window: 8.25 t* is the paper's 0.25 s at
 #   L = 100 d, sampled every 0.165 t* (the paper's 5 ms at L = 100 d); the snapshots are the
 #   paper's t*.

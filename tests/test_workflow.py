@@ -209,6 +209,7 @@ def test_killed_discharge_leaves_nothing_complete(tmp_path):
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # snakemake and its job, nothing gets to clean up
         proc.wait()
+    assert "done:" not in log.read_text(), "the run finished before it was killed"
     runs = wd / "results" / "runs"
     visible = [p.name for p in runs.iterdir() if not p.name.startswith(".")] if runs.exists() else []
     assert visible == [], f"a killed job left {visible}"
