@@ -105,6 +105,128 @@ def _histograms(sim, settings: dict, d: float, weight: float):
     }
 
 
+class Interrupted(SystemExit):
+    """Raised after SIGTERM once the checkpoint is written (exit status 143, as SIGTERM's)."""
+
+    def __init__(self, path):
+        super().__init__(143)
+        self.path = path
+
+    def __str__(self):
+        return f"SIGTERM: checkpoint written to {self.path}; run the job again to resume"
+
+
+def _run_key(cell: xr.Dataset, settings: dict, k_c: float) -> str:
+    """Identity of a run: the cell's particles, the settings and k_c (a checkpoint of any other
+    run is refused)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    h.update(json.dumps({k: v for k, v in settings.items() if k not in ("threads", "progress_interval")},
+                        sort_keys=True).encode())
+    h.update(repr(float(k_c)).encode())
+    for name in ("position", "radius", "kind"):
+        h.update(np.ascontiguousarray(cell[name].values).tobytes())
+    return h.hexdigest()
+
+
+class _Checkpointer:
+    """Periodic and SIGTERM checkpoints of one discharge run (see :func:`run_discharge`)."""
+
+    _REC_ARRAYS = ("n_inside", "n_evacuated", "exits", "kinetic_energy", "max_overlap",
+                   "arrested", "snap_time", "snap_arrested")
+
+    def __init__(self, path, interval, key, log, threads=None):
+        from pathlib import Path
+
+        self.threads = threads
+        self.path = Path(path) if path else None
+        self.interval, self.key, self.log = float(interval), key, log
+        self.last = _time.perf_counter()
+        self.term = False
+
+    # -- SIGTERM -----------------------------------------------------------------------------
+    def sigterm_guard(self):
+        import contextlib
+        import signal
+        import threading
+
+        if self.path is None or threading.current_thread() is not threading.main_thread():
+            return contextlib.nullcontext()
+
+        @contextlib.contextmanager
+        def guard():
+            def handler(signum, frame):
+                self.term = True  # acted on at the next callback, at a consistent state
+
+            old = signal.signal(signal.SIGTERM, handler)
+            try:
+                yield
+            finally:
+                signal.signal(signal.SIGTERM, old)
+
+        return guard()
+
+    # -- save / load -------------------------------------------------------------------------
+    def maybe_save(self, sim, rec, loop, wall0):
+        if self.path is None:
+            return
+        now = _time.perf_counter()
+        if self.term or now - self.last >= self.interval:
+            self.save(sim, rec, loop, wall0)
+            self.last = now
+            if self.term:
+                self.log(f"SIGTERM received: checkpoint written to {self.path} at step {sim.step}")
+                raise Interrupted(self.path)
+
+    def save(self, sim, rec, loop, wall0):
+        extra = {"run_key": np.asarray(self.key)}
+        for name in self._REC_ARRAYS:
+            extra[f"rec_{name}"] = getattr(rec, name)
+        extra["loop"] = np.array([loop["k"], loop["last_exit_step"], loop["last_evacuated"]], np.int64)
+        extra["wall_before"] = np.asarray(loop["wall_before"] + _time.perf_counter() - wall0)
+        done = np.array([s is not None for s in rec.slabs], bool)
+        extra["snap_done"] = done
+        for j in np.nonzero(done)[0]:
+            x, z, vz = rec.slabs[j]
+            extra[f"slab{j}"] = np.stack([x, z, vz])
+            for k, v in rec.hists[j].items():
+                extra[f"hist{j}_{k}"] = np.asarray(v)
+        sim.save(self.path, extra=extra)
+
+    def resume(self, engine, rec, loop):
+        """Load the checkpoint into ``rec``/``loop``; return the engine Simulation or None."""
+        if self.path is None or not self.path.exists():
+            return None
+        if engine is None:
+            from . import dem as engine
+        try:
+            sim, extra = engine.Simulation.load(self.path, n_threads=self.threads)
+            if str(extra.get("run_key", "")) != self.key:
+                raise engine.CheckpointError("it belongs to another run (cell, settings or k_c differ)")
+            for name in self._REC_ARRAYS:
+                getattr(rec, name)[...] = extra[f"rec_{name}"]
+            k, les, lev = (int(v) for v in extra["loop"])
+            for j in np.nonzero(extra["snap_done"])[0]:
+                x, z, vz = extra[f"slab{j}"]
+                rec.slabs[j] = (x, z, vz)
+                pre = f"hist{j}_"
+                rec.hists[j] = {key[len(pre):]: (v.item() if v.ndim == 0 else v)
+                                for key, v in extra.items() if key.startswith(pre)}
+        except (engine.CheckpointError, KeyError, ValueError) as exc:
+            self.log(f"refusing checkpoint {self.path}: {exc}; starting over")
+            self.remove()
+            return None
+        loop.update(k=k, last_exit_step=les, last_evacuated=lev,
+                    wall_before=float(extra["wall_before"]))
+        self.log(f"resumed from checkpoint {self.path} at step {sim.step} (t = {sim.time:.6g} s)")
+        return sim
+
+    def remove(self):
+        if self.path is not None:
+            self.path.unlink(missing_ok=True)
+
+
 def make_simulation(cell: xr.Dataset, settings: dict, k_c: float, engine=None):
     """The engine's ``Simulation`` for ``cell`` at cohesion ``k_c`` [J m-3], powder at rest."""
     if engine is None:
@@ -131,11 +253,20 @@ def make_simulation(cell: xr.Dataset, settings: dict, k_c: float, engine=None):
 
 
 def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, engine=None,
-                  config: dict | None = None, sim=None) -> xr.Dataset:
+                  config: dict | None = None, sim=None, checkpoint=None,
+                  checkpoint_interval: float = 300.0) -> xr.Dataset:
     """Discharge ``cell`` at cohesion ``k_c`` [J m-3] with ``settings`` (:func:`tpmsflow.config.run_settings`).
 
     ``log`` receives progress lines (t*, retention, particle-steps/s, ETA). ``config`` (the full
     resolved config of the run) is recorded in the output's attributes. Returns the run Dataset.
+
+    ``checkpoint``: path of a checkpoint file (``.npz``). Every ``checkpoint_interval`` seconds
+    of wall time, and on SIGTERM (then the run exits with :class:`Interrupted`), the complete
+    state is written there atomically (engine state with contact histories and exit records,
+    sample buffers, loop position). If the file exists at start and belongs to this run (same
+    cell, settings and k_c, same layout), the run resumes from it and its outputs are identical
+    to an uninterrupted run's; a foreign or corrupted checkpoint is refused with a message and
+    the run starts over. The file is removed when the run completes.
     """
     import numba
 
@@ -162,16 +293,23 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
     rec = _Recorder(len(sample_steps), len(snap_steps))
     n0 = int(sim.n_initial_free)
     window_steps = int(round(settings["early_stop_window_t_star"] * T / dt))
-    last_exit_step, last_evacuated = 0, -1
+    loop = {"k": 0, "last_exit_step": 0, "last_evacuated": -1, "wall_before": 0.0}
     stop_reason, stop_step = "completed", None
     last_log = [_time.perf_counter()]
+    ckpt = _Checkpointer(checkpoint, checkpoint_interval, _run_key(cell, settings, k_c), log,
+                         threads=settings["threads"])
+    resumed = ckpt.resume(engine, rec, loop)
+    if resumed is not None:
+        sim = resumed
+        n0 = int(sim.n_initial_free)
 
     def progress(s, force=False):
+        ckpt.maybe_save(s, rec, loop, wall0)
         now = _time.perf_counter()
         if not force and now - last_log[0] < settings["progress_interval"]:
             return
         last_log[0] = now
-        el = now - wall0
+        el = now - wall0 + loop["wall_before"]
         rate = s.particle_steps / el if el > 0 else float("nan")
         done = s.step / n_total if n_total else 1.0
         eta = el * (1 - done) / done if done > 0 else float("nan")
@@ -194,26 +332,30 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
 
     log(f"discharge: {n0} powder particles, k_c = {k_c:g} J m-3, L = {L:.4g} m, "
         f"{n_total} steps of {dt:g} s (t* end = {n_total * dt / T:.3f}), sample every {every} steps")
-    for ev in events:
-        ev = int(ev)
-        if ev > sim.step:
-            sim.run(ev - sim.step, callback=progress, every=min(every, 1000))
-        if ev in sample_index:
-            record_sample(sample_index[ev])
-        for j in snap_index.get(ev, []):
-            record_snapshot(j, 0)
-        if ev in sample_index:
-            if sim.n_evacuated != last_evacuated:
-                last_evacuated, last_exit_step = sim.n_evacuated, ev
-            if settings["early_stop"] and ev < n_total:
-                ke_limit = settings["early_stop_ke_ratio"] * sim.n_inside * mass * params.GRAVITY * d
-                if sim.n_inside == 0:
-                    stop_reason = "empty"
-                elif ev - last_exit_step >= window_steps and sim.kinetic_energy() <= ke_limit:
-                    stop_reason = "arrested"
-                if stop_reason != "completed":
-                    stop_step = ev
-                    break
+    with ckpt.sigterm_guard():
+        while loop["k"] < len(events):
+            ev = int(events[loop["k"]])
+            if ev > sim.step:
+                sim.run(ev - sim.step, callback=progress, every=min(every, 1000))
+            loop["k"] += 1
+            if ev in sample_index:
+                record_sample(sample_index[ev])
+            for j in snap_index.get(ev, []):
+                record_snapshot(j, 0)
+            if ev in sample_index:
+                if sim.n_evacuated != loop["last_evacuated"]:
+                    loop["last_evacuated"], loop["last_exit_step"] = sim.n_evacuated, ev
+                if settings["early_stop"] and ev < n_total:
+                    ke_limit = (settings["early_stop_ke_ratio"] * sim.n_inside * mass
+                                * params.GRAVITY * d)
+                    if sim.n_inside == 0:
+                        stop_reason = "empty"
+                    elif (ev - loop["last_exit_step"] >= window_steps
+                          and sim.kinetic_energy() <= ke_limit):
+                        stop_reason = "arrested"
+                    if stop_reason != "completed":
+                        stop_step = ev
+                        break
     progress(sim, force=True)
 
     if stop_step is not None:
@@ -228,7 +370,7 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
             if s > stop_step:
                 record_snapshot(j, 1)
 
-    wall = _time.perf_counter() - wall0
+    wall = _time.perf_counter() - wall0 + loop["wall_before"]
     rate = sim.particle_steps / wall if wall > 0 else float("nan")
     ds = _assemble(cell, settings, k_c, rec, sample_steps, snap_ts, n0, d, L, dt, T)
     ds["wall_time"] = wall
@@ -257,6 +399,8 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
         side=str(cell.attrs.get("side", "")),
         hostname=os.uname().nodename,
     )
+    ds.attrs["resumed_from_checkpoint"] = int(resumed is not None)
+    ckpt.remove()
     log(f"done: {stop_reason}, final retention {ds['retention'].values[-1]:.4f}, wall {_fmt_hms(wall)}, "
         f"{rate:.3g} particle-steps/s")
     return ds

@@ -1,0 +1,121 @@
+"""Checkpoint/resume of a discharge run (issue 7): a run killed mid-way (SIGTERM or SIGKILL) and
+restarted gives outputs identical to an uninterrupted run's; foreign checkpoints are refused."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from tpmsflow import config as tconfig
+from tpmsflow import tpms
+from tpmsflow.discharge import run_discharge
+from tpmsflow.packing import make_packing
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: data variables that legitimately differ between an interrupted and an uninterrupted run
+WALL_CLOCK = ["wall_time", "particle_steps_per_s"]
+
+
+def settings_for(cfg_overrides=None):
+    cfg = tconfig.load(ROOT / ".test" / "config.yaml")
+    cfg["L_over_d"] = 12
+    cfg["run"]["duration"] = 1.2
+    cfg["run"]["sample_interval"] = 0.1
+    cfg["early_stop"]["enabled"] = False
+    cfg["snapshots_t_star"] = [0.3, 0.9]
+    s = tconfig.run_settings(cfg)
+    s["threads"] = 1
+    s["progress_interval"] = 1e9
+    return s
+
+
+@pytest.fixture(scope="module")
+def cell_file(tmp_path_factory):
+    s = settings_for()
+    pack = make_packing(s["L"], d=s["d"], seed=3)
+    cell = tpms.carve(pack, "schwarz_p", rule="level_set")
+    path = tmp_path_factory.mktemp("cell") / "cell.nc"
+    cell.to_netcdf(path)
+    return path
+
+
+def strip(ds):
+    """Without wall-clock variables and global (provenance) attributes."""
+    out = ds.drop_vars(WALL_CLOCK)
+    out.attrs = {}
+    return out
+
+
+def load(path):
+    with xr.open_dataset(path) as ds:
+        return ds.load()
+
+
+def run_child(cell_file, out, ckpt, interval):
+    code = (
+        "import sys, xarray as xr; sys.path.insert(0, %r);"
+        "from test_resume import settings_for; from tpmsflow.discharge import run_discharge;"
+        "cell = xr.open_dataset(%r).load();"
+        "ds = run_discharge(cell, settings_for(), 35e3, log=lambda m: print(m, flush=True),"
+        " checkpoint=%r, checkpoint_interval=%r);"
+        "ds.to_netcdf(%r)" % (str(Path(__file__).parent), str(cell_file), str(ckpt), interval, str(out))
+    )
+    return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
+def test_killed_run_resumes_identically(cell_file, tmp_path, sig):
+    cell = load(cell_file)
+    ref = run_discharge(cell, settings_for(), 35e3, log=lambda m: None)
+
+    ckpt, out = tmp_path / "run.ckpt.npz", tmp_path / "run.nc"
+    proc = run_child(cell_file, out, ckpt, interval=0.0)  # checkpoint at every callback
+    deadline = time.time() + 240
+    while not ckpt.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    assert proc.poll() is None, "the child finished before it could be interrupted"
+    os.kill(proc.pid, sig)
+    text = proc.communicate(timeout=120)[0]
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 143 and "checkpoint written" in text
+    assert not out.exists() and ckpt.exists()
+
+    logs = []
+    ds = run_discharge(cell, settings_for(), 35e3, log=logs.append, checkpoint=ckpt)
+    assert any("resumed from checkpoint" in line for line in logs)
+    assert ds.attrs["resumed_from_checkpoint"] == 1
+    assert not ckpt.exists()  # removed once the run is complete
+    xr.testing.assert_identical(strip(ds), strip(ref))
+
+
+def test_foreign_and_corrupted_checkpoints_start_over(cell_file, tmp_path):
+    cell = load(cell_file)
+    s = settings_for()
+    s["duration"] = 0.2 * s["duration"]
+    ckpt = tmp_path / "c.npz"
+    # a checkpoint of k_c = 0 is refused by the k_c = 35 kJ m-3 run
+    logs = []
+    proc = run_child(cell_file, tmp_path / "x.nc", ckpt, 0.0)
+    while not ckpt.exists() and proc.poll() is None:
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait()
+    ref = run_discharge(cell, s, 0.0, log=lambda m: None)
+    ds = run_discharge(cell, s, 0.0, log=logs.append, checkpoint=ckpt)
+    assert any("refusing checkpoint" in m and "another run" in m for m in logs)
+    xr.testing.assert_identical(strip(ds), strip(ref))
+    # a truncated file is refused too
+    ckpt.write_bytes(b"PK\x03\x04 not a checkpoint")
+    logs.clear()
+    ds = run_discharge(cell, s, 0.0, log=logs.append, checkpoint=ckpt)
+    assert any("refusing checkpoint" in m and "cannot read" in m for m in logs)
+    assert not ckpt.exists()
