@@ -40,6 +40,7 @@ import json
 import math
 import os
 import re
+import resource
 import subprocess
 import sys
 import time
@@ -155,10 +156,13 @@ def run_liggghts(data: Path, deck_path: Path, steps: int, every: int, cores: int
     if cores > 1:
         exe = ["mpirun", "-np", str(cores), "--bind-to", "core", *exe]
     t0 = time.perf_counter()
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     with open(log_path, "w") as logf:
         p = subprocess.run(exe, stdout=logf, stderr=subprocess.STDOUT, text=True,
                            env=dict(os.environ, **LIGGGHTS_ENV), cwd=data.parent)
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     wall = time.perf_counter() - t0
+    cpu = ru1.ru_utime - ru0.ru_utime + ru1.ru_stime - ru0.ru_stime
     out = log_path.read_text()
     m = _LOOP.search(out)
     if p.returncode != 0 or m is None:
@@ -178,7 +182,7 @@ def run_liggghts(data: Path, deck_path: Path, steps: int, every: int, cores: int
     c = {name: t[:, i] for i, name in enumerate(cols)}
     return {"step": c["Step"].astype(int), "retention": c["nin"] / n0,
             "ke": c["KinEng"] + c["rke"], "z": c["sumc"] / np.maximum(c["npow"], 1),
-            "wall_s": wall, "loop_s": float(m.group(1)), "cores": cores}
+            "wall_s": wall, "cpu_s": cpu, "loop_s": float(m.group(1)), "cores": cores}
 
 
 # ------------------------------------------------------------------------------ ours
@@ -192,7 +196,7 @@ def run_ours(cell: xr.Dataset, kc: float, steps: int, every: int, threads: int,
                 "poisson": params.POISSON, "restitution": params.RESTITUTION,
                 "friction": params.FRICTION, "dt": params.DT, "max_overlap_over_d": 0.15,
                 "threads": threads}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sim = discharge.make_simulation(cell, settings, kc)
     n0 = sim.n_initial_free
     T = params.time_scale(L)
@@ -213,14 +217,14 @@ def run_ours(cell: xr.Dataset, kc: float, steps: int, every: int, threads: int,
             if sim.n_inside == 0 or (sim.step - last_exit >= window and sim.kinetic_energy() <= limit):
                 stopped = sim.step
                 break
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     out = {k: np.asarray(v) for k, v in rec.items()}
     if stopped is not None:  # fill the clock with the final state, as tpmsflow.discharge does
         extra = np.arange(stopped + every, steps + 1, every)
         out["step"] = np.concatenate([out["step"], extra])
         for k in ("retention", "ke", "z"):
             out[k] = np.concatenate([out[k], np.full(extra.size, out[k][-1])])
-    out.update(wall_s=wall, stopped_step=stopped, particle_steps=sim.particle_steps,
+    out.update(wall_s=wall, cpu_s=cpu, stopped_step=stopped, particle_steps=sim.particle_steps,
                threads=threads)
     return out
 
@@ -295,7 +299,8 @@ def main(argv=None):
             else:
                 res[code] = run_ours(cell, kc * 1e3, steps, every, args.cores,
                                      early_stop=not args.no_early_stop)
-            print(f"# k_c = {kc:g} kJ/m3 {code}: wall {res[code]['wall_s']:.1f} s  load "
+            print(f"# k_c = {kc:g} kJ/m3 {code}: wall {res[code]['wall_s']:.1f} s, CPU "
+                  f"{res[code]['cpu_s']:.1f} s  load "
                   f"{os.getloadavg()[0]:.2f}", flush=True)
         results[kc] = res
         report(kc, res, T, every)
@@ -308,8 +313,9 @@ def main(argv=None):
 def report(kc, res, T, every):
     codes = list(res)
     print(f"\n## k_c = {kc:g} kJ/m3: " + ", ".join(
-        f"{c} wall {res[c]['wall_s']:.1f} s" for c in codes)
-        + (f"; LIGGGHTS / ours = {res['liggghts']['wall_s'] / res['ours']['wall_s']:.2f}"
+        f"{c} wall {res[c]['wall_s']:.1f} s (CPU {res[c]['cpu_s']:.1f} s)" for c in codes)
+        + (f"; LIGGGHTS / ours = {res['liggghts']['wall_s'] / res['ours']['wall_s']:.2f} wall, "
+           f"{res['liggghts']['cpu_s'] / res['ours']['cpu_s']:.2f} CPU"
            if set(codes) == {"liggghts", "ours"} else ""))
     if "ours" in res and res["ours"].get("stopped_step"):
         print(f"   (ours stopped early, arrested, at t* = {res['ours']['stopped_step'] * params.DT / T:.3f})")
