@@ -45,6 +45,7 @@ run:
   dt: 1.0e-06             # s
   threads: 1              # two runs side by side on two cores
   progress_interval: 30   # s of wall time between progress lines
+  checkpoint_interval: 300  # s of wall time between checkpoints (a killed job resumes)
 early_stop:
   enabled: true
   window_t_star: 0.5        # no exit for 0.5 t* ...

@@ -26,6 +26,7 @@ run:
   dt: 1.0e-06            # s
   threads: 4
   progress_interval: 300 # s of wall time
+  checkpoint_interval: 600 # s of wall time between checkpoints: a requeued SLURM job resumes
 early_stop:
   enabled: true
   window_t_star: 0.5

@@ -10,6 +10,8 @@ rule discharge:
         k_c=get_kc_si,
         settings=get_run_settings,
         run_config=get_run_config,
+        checkpoint="results/checkpoints/{geometry}_kc{kc}_L{L}_seed{seed}.npz",
+        checkpoint_interval=config["run"]["checkpoint_interval"],
     log:
         "logs/discharge/{geometry}_kc{kc}_L{L}_seed{seed}.log",
     benchmark:

@@ -183,6 +183,16 @@ properties:
         exclusiveMinimum: 0
         maximum: 1
         default: 0.15
+      checkpoint_interval:
+        description: >-
+          wall-clock interval between checkpoints of a discharge run (results/checkpoints/);
+          a killed or pre-empted job resumes from the latest one, and on SIGTERM a checkpoint is
+          written before the job exits
+        unit: s
+        type: number
+        exclusiveMinimum: 0
+        maximum: 86400
+        default: 300
       progress_interval:
         description: wall-clock interval between progress lines in the log
         unit: s

@@ -15,8 +15,16 @@ with open(snakemake.log[0], "w", buffering=1) as log_file:
     settings = dict(snakemake.params.settings, threads=snakemake.threads)
     with xr.open_dataset(snakemake.input.cell) as cell:
         cell = cell.load()
+    # the checkpoint is a param, not an output: Snakemake does not delete it when the job fails,
+    # so running the job again (or a SLURM requeue) resumes from it
     ds = run_discharge(
-        cell, settings, snakemake.params.k_c, log=log, config=dict(snakemake.params.run_config, threads=snakemake.threads)
+        cell,
+        settings,
+        snakemake.params.k_c,
+        log=log,
+        config=dict(snakemake.params.run_config, threads=snakemake.threads),
+        checkpoint=snakemake.params.checkpoint,
+        checkpoint_interval=snakemake.params.checkpoint_interval,
     )
     io.write_netcdf(ds, snakemake.output[0])
     log(f"wrote {snakemake.output[0]}")
