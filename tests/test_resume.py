@@ -119,3 +119,30 @@ def test_foreign_and_corrupted_checkpoints_start_over(cell_file, tmp_path):
     ds = run_discharge(cell, s, 0.0, log=logs.append, checkpoint=ckpt)
     assert any("refusing checkpoint" in m and "cannot read" in m for m in logs)
     assert not ckpt.exists()
+
+
+def test_particle_dumps(cell_file, tmp_path):
+    """Optional dumps: shell once, powder every N samples, in .vtu and extended .xyz, with id,
+    kind, radius, velocity and force magnitude; counts match the run's inside + flagged."""
+    import xml.etree.ElementTree as ET
+
+    cell = load(cell_file)
+    s = settings_for()
+    s["duration"] = 0.3
+    s["dump_every_samples"] = 2
+    ds = run_discharge(cell, s, 0.0, log=lambda m: None, dump_dir=tmp_path / "dumps")
+    files = sorted((tmp_path / "dumps").glob("powder_*.xyz"))
+    assert len(files) == (ds.sizes["time"] + 1) // 2
+    assert (tmp_path / "dumps" / "shell.vtu").exists()
+    n_shell = int(ds["n_shell"])
+    lines = (tmp_path / "dumps" / "shell.xyz").read_text().splitlines()
+    assert int(lines[0]) == n_shell and "Properties=id:I:1:kind:I:1:radius:R:1:pos:R:3" in lines[1]
+    first = files[0].read_text().splitlines()
+    assert int(first[0]) == int(ds["n_powder_initial"])
+    row = first[2].split()
+    assert len(row) == 10 and row[1] == "0"
+    root = ET.parse(str(files[-1]).replace(".xyz", ".vtu")).getroot()
+    piece = root.find("UnstructuredGrid/Piece")
+    names = {a.get("Name") for a in piece.find("PointData")}
+    assert names == {"id", "kind", "radius", "velocity", "force"}
+    assert int(piece.get("NumberOfPoints")) >= int(ds["n_inside"][-1])

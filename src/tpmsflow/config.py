@@ -153,4 +153,5 @@ def run_settings(cfg: dict) -> dict:
         "overlap_bins": cfg["histograms"]["overlap_bins"],
         "force_max_over_weight": cfg["histograms"]["force_max_over_weight"],
         "force_bins": cfg["histograms"]["force_bins"],
+        "dump_every_samples": cfg["dumps"]["every_samples"],
     }

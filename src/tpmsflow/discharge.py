@@ -254,7 +254,7 @@ def make_simulation(cell: xr.Dataset, settings: dict, k_c: float, engine=None):
 
 def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, engine=None,
                   config: dict | None = None, sim=None, checkpoint=None,
-                  checkpoint_interval: float = 300.0) -> xr.Dataset:
+                  checkpoint_interval: float = 300.0, dump_dir=None) -> xr.Dataset:
     """Discharge ``cell`` at cohesion ``k_c`` [J m-3] with ``settings`` (:func:`tpmsflow.config.run_settings`).
 
     ``log`` receives progress lines (t*, retention, particle-steps/s, ETA). ``config`` (the full
@@ -267,6 +267,9 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
     cell, settings and k_c, same layout), the run resumes from it and its outputs are identical
     to an uninterrupted run's; a foreign or corrupted checkpoint is refused with a message and
     the run starts over. The file is removed when the run completes.
+
+    ``dump_dir``: where particle dumps go when ``settings["dump_every_samples"]`` > 0
+    (:mod:`tpmsflow.dumps`: the shell once, the powder every that many samples).
     """
     import numba
 
@@ -317,7 +320,18 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
         log(f"t* = {s.time / T:7.3f}  (step {s.step}/{n_total})  retention = {ret:.4f}  "
             f"inside = {s.n_inside}  {rate:.3g} particle-steps/s  elapsed {_fmt_hms(el)}  ETA {_fmt_hms(eta)}")
 
+    dump_every = int(settings.get("dump_every_samples", 0) or 0)
+    box = ((-0.5 * L,) * 3, (0.5 * L,) * 3)
+    if dump_every and dump_dir is None:
+        raise ValueError("dump_every_samples > 0 needs a dump_dir")
+    if dump_every:
+        from . import dumps
+
+        dumps.dump_shell(dump_dir, sim, box)
+
     def record_sample(i):
+        if dump_every and i % dump_every == 0:
+            dumps.dump_powder(dump_dir, sim, box)
         rec.n_inside[i] = sim.n_inside
         rec.n_evacuated[i] = sim.n_evacuated
         rec.exits[i] = np.asarray(sim.exits_per_face(), np.int64)

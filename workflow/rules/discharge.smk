@@ -12,6 +12,7 @@ rule discharge:
         run_config=get_run_config,
         checkpoint="results/checkpoints/{geometry}_kc{kc}_L{L}_seed{seed}.npz",
         checkpoint_interval=config["run"]["checkpoint_interval"],
+        dump_dir="results/dumps/{geometry}_kc{kc}_L{L}_seed{seed}",
     log:
         "logs/discharge/{geometry}_kc{kc}_L{L}_seed{seed}.log",
     benchmark:

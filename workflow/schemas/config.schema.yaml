@@ -236,6 +236,22 @@ properties:
         exclusiveMinimum: 0
         maximum: 1000
         default: 0.01
+  dumps:
+    description: >
+      optional particle dumps for ParaView/OVITO (extended XYZ): the shell once, then the free
+      particles every_samples retention samples, under results/dumps/<run>/
+    unit: "-"
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      every_samples:
+        description: write a dump every this many samples; 0 switches dumps off
+        unit: "1"
+        type: integer
+        minimum: 0
+        maximum: 100000
+        default: 0
   snapshots_t_star:
     description: normalised times t* of the kinematics snapshots and contact histograms (the paper's)
     unit: "1"

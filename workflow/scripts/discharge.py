@@ -25,6 +25,7 @@ with open(snakemake.log[0], "w", buffering=1) as log_file:
         config=dict(snakemake.params.run_config, threads=snakemake.threads),
         checkpoint=snakemake.params.checkpoint,
         checkpoint_interval=snakemake.params.checkpoint_interval,
+        dump_dir=snakemake.params.dump_dir,
     )
     io.write_netcdf(ds, snakemake.output[0])
     log(f"wrote {snakemake.output[0]}")
