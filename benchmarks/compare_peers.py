@@ -433,6 +433,7 @@ def check(args, workdir):
 
 def bench(args, workdir):
     results = []
+    stamp = dt.datetime.now().strftime("%Y%m%dT%H%M%S")
     for n, scene_name, kc, codes in cases(args):
         scene = build_scene(n, scene_name, workdir, args.settle, max(args.cores))
         nfree = int((scene["kind"] == FREE).sum())
@@ -466,7 +467,7 @@ def bench(args, workdir):
                         "median_cpu": {f"{c}@{k}": statistics.median(v) for (c, k), v in cpu_rates.items()},
                         "setup_cpu_s": {f"{c}@{k}": v for (c, k), v in setup_cpu.items()},
                         "machine": machine_line(), "date": dt.datetime.now().isoformat(timespec="minutes")})
-        (workdir / "results.json").write_text(json.dumps(results, indent=1))
+        (workdir / f"results_{stamp}.json").write_text(json.dumps(results, indent=1))
         summarize(results, args.cores)
     return results
 
