@@ -468,7 +468,7 @@ def bench(args, workdir):
                         "setup_cpu_s": {f"{c}@{k}": v for (c, k), v in setup_cpu.items()},
                         "machine": machine_line(), "date": dt.datetime.now().isoformat(timespec="minutes")})
         (workdir / f"results_{stamp}.json").write_text(json.dumps(results, indent=1))
-        summarize(results, args.cores)
+        summarize(results, sorted(args.cores))
     return results
 
 
