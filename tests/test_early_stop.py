@@ -1,0 +1,66 @@
+"""Early stop ends both extreme cells correctly (issue 6's hard cases at the workflow level):
+a cell every powder particle leaves ("empty") and a closed shell none can leave ("arrested")."""
+
+import numpy as np
+import xarray as xr
+
+from test_resume import settings_for
+from tpmsflow.discharge import run_discharge
+
+D = 45e-6
+
+
+def synthetic_cell(pos, kind, L):
+    n = len(pos)
+    return xr.Dataset(
+        {"position": (("particle", "axis"), np.asarray(pos, float)),
+         "radius": ("particle", np.full(n, D / 2)),
+         "kind": ("particle", np.asarray(kind, np.int8))},
+        coords={"axis": ["x", "y", "z"]},
+        attrs={"L": L, "geometry": "synthetic", "seed": 0, "shell_rule": "none"},
+    )
+
+
+def lattice(n_side, spacing, centre=(0.0, 0.0, 0.0)):
+    g = (np.arange(n_side) - (n_side - 1) / 2) * spacing
+    p = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    return p + np.asarray(centre)
+
+
+def test_cell_that_empties_stops_as_empty():
+    s = settings_for()
+    s.update(early_stop=True, duration=3.0 * (2 * s["L"] / 9.81) ** 0.5)
+    pos = lattice(4, 1.2 * D, centre=(0, 0, -0.2 * s["L"]))  # no shell: everything falls out
+    ds = run_discharge(synthetic_cell(pos, np.zeros(len(pos)), s["L"]), s, 0.0, log=lambda m: None)
+    assert ds.attrs["stop_reason"] == "empty"
+    assert ds["retention"].values[-1] == 0.0
+    arrested = ds["arrested"].values
+    assert arrested[-1] == 1 and arrested[0] == 0
+    # the filled samples repeat the final state; the time axis is the full one
+    k = int(np.argmax(arrested))
+    assert np.all(ds["n_inside"].values[k:] == 0) and ds["t_star"].values[-1] > 2.9
+    assert np.all(ds["n_inside"] + ds["n_evacuated"] == ds["n_powder_initial"])
+    assert int(ds["exits"].values[-1, 4]) == len(pos)  # all through the bottom face
+
+
+def test_closed_shell_stops_as_arrested():
+    s = settings_for()
+    s.update(early_stop=True, early_stop_window_t_star=0.3,
+             duration=4.0 * (2 * s["L"] / 9.81) ** 0.5)
+    # powder inside a closed spherical shell of frozen spheres: nothing can leave
+    powder = lattice(3, 1.05 * D)
+    rng = np.random.default_rng(0)
+    u = rng.normal(size=(4000, 3))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    shell = []
+    for p in u * 3.0 * D:  # greedy non-overlapping points on a sphere of radius 3 d
+        if all(np.linalg.norm(p - q) >= 0.7 * D for q in shell):
+            shell.append(p)
+    shell = np.array(shell)
+    pos = np.concatenate([powder, shell])
+    kind = np.r_[np.zeros(len(powder)), np.ones(len(shell))]
+    ds = run_discharge(synthetic_cell(pos, kind, s["L"]), s, 0.0, log=lambda m: None)
+    assert ds.attrs["stop_reason"] == "arrested"
+    assert np.all(ds["retention"].values == 1.0)
+    assert ds["arrested"].values[-1] == 1 and ds["arrested_t_star"] < 4.0
+    assert np.isfinite(ds["kinetic_energy"].values).all()
