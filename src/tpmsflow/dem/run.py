@@ -36,7 +36,7 @@ _CKPT_ARRAYS = ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face"
                 "ovl", "x0", "offf", "nbf", "histf", "offw", "nbw", "histw", "_recf", "_recw",
                 "xw", "radw", "pidw", "_startw", "lo", "hi", "g", "pff", "pfw")
 _CKPT_SCALARS = ("step", "rebuilds", "particle_steps", "n_initial_free", "dt", "skin",
-                 "max_overlap_limit", "remove_outside", "_recorded")
+                 "max_overlap_limit", "remove_outside")
 
 
 class CheckpointError(ValueError):
@@ -226,7 +226,6 @@ class Simulation:
                        self.offw, self.nbw, self.histw, self.pff, self.pfw, self.g[0],
                        self.g[1], self.g[2], self.dt, record,
                        self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC)
-        self._recorded = record or getattr(self, "_recorded", False)
 
     def _finish_step(self, status, record=False):
         """Complete a step stopped after its drift: rebuild (or raise), forces, half kick."""
