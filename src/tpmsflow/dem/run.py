@@ -64,13 +64,18 @@ class Simulation:
     max_overlap : stability-guard limit on delta / (r_i + r_j) [1]
     n_threads : Numba threads (default: Numba's default)
     remove_outside : remove evacuated particles at rebuilds (switch off only to measure it)
+    integrate_frozen, frozen_pairs : measurement switches, off by default: integrate the frozen
+        particles every step (with zero force, so they stay put) and evaluate frozen-frozen
+        contacts every step (result discarded), i.e. pay what a generic engine pays for a wall
+        made of particles; used by ``benchmarks/bench_scene.py`` to measure what skipping saves.
     """
 
     def __init__(self, state: State, box_lo, box_hi, material: Material | None = None,
                  wall_material: Material | None = None, dt: float = 1e-6,
                  gravity=(0.0, 0.0, -9.81), skin: float | None = None,
                  max_overlap: float = DEFAULT_MAX_OVERLAP, n_threads: int | None = None,
-                 remove_outside: bool = True):
+                 remove_outside: bool = True, integrate_frozen: bool = False,
+                 frozen_pairs: bool = False):
         material = material or Material()
         wall_material = wall_material or material
         if not (np.isfinite(dt) and 0 < dt <= 1e-3):
@@ -144,6 +149,9 @@ class Simulation:
         self._rebuild()
         self._forces(record=True)
         self._guard()  # refuses an initial state with overlaps above the limit
+        self.integrate_frozen, self.frozen_pairs = bool(integrate_frozen), bool(frozen_pairs)
+        if self.integrate_frozen or self.frozen_pairs:
+            self._setup_ablation()
 
     # ------------------------------------------------------------------ internals
     def _set_threads(self):
@@ -237,6 +245,36 @@ class Simulation:
         final_integrate(self.n_free, self.v, self.w, self.f, self.t, self.radius, self.mass,
                         self.dt)
 
+    def _setup_ablation(self):
+        nw = self.xw.shape[0]
+        self._aw = {
+            "x": self.xw.copy(), "v": np.zeros((nw, 3)), "w": np.zeros((nw, 3)),
+            "f": np.zeros((nw, 3)), "t": np.zeros((nw, 3)), "ovl": np.zeros(nw),
+            "mass": np.full(nw, float(self.mass[0]) if self.n_free else 1.0),
+            "exit_step": np.full(nw, NO_EXIT, INDEX), "exit_face": np.full(nw, -1, np.int8),
+            "off0": np.zeros(nw + 1, INDEX), "nb0": np.zeros(0, NBR), "h0": np.zeros((0, 3)),
+        }
+        if self.frozen_pairs:
+            off, nb = build_list(self.xw, self.radw, self.xw, self.radw, self._startw, self.grid,
+                                 self.skin, True)
+            self._aw.update(off=off, nb=nb, h=np.zeros((nb.size, 3)))
+
+    def _ablation_step(self):
+        """The work skipped by default (see ``integrate_frozen``, ``frozen_pairs``)."""
+        a, nw = self._aw, self.xw.shape[0]
+        if self.frozen_pairs:
+            compute_forces(nw, a["x"], a["v"], a["w"], self.radw, a["mass"], a["f"], a["t"],
+                           a["ovl"], self.xw, self.radw, a["off"], a["nb"], a["h"], a["off0"],
+                           a["nb0"], a["h0"], self.pff, self.pff, 0.0, 0.0, 0.0, self.dt, False,
+                           _EMPTY_REC, _EMPTY_REC)
+            a["f"][:] = 0.0  # frozen: forces discarded
+            a["t"][:] = 0.0
+        if self.integrate_frozen:
+            initial_integrate(nw, a["x"], a["v"], a["w"], a["f"], a["t"], self.radw, a["mass"],
+                              self.xw, self.dt, self.step, self.lo, self.hi, a["exit_step"],
+                              a["exit_face"], self._chunk_max)
+            final_integrate(nw, a["v"], a["w"], a["f"], a["t"], self.radw, a["mass"], self.dt)
+
     def _one_step(self, record):
         self.step += 1
         n = self.n_free
@@ -254,6 +292,11 @@ class Simulation:
         """nsteps whole steps; the last one records the contact table."""
         guard2 = (0.5 * self.skin) ** 2
         done = 0
+        if self.integrate_frozen or self.frozen_pairs:  # measurement path: step by step
+            for k in range(nsteps):
+                self._one_step(record=(k == nsteps - 1))
+                self._ablation_step()
+            return
         while done < nsteps - 1:
             n = self.n_free
             s, status = advance(nsteps - 1 - done, self.step, n, self.x, self.v, self.w, self.f,

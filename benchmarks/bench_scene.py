@@ -1,0 +1,64 @@
+"""What "model only what the scene needs" saves on a discharge scene (issue 5), measured by
+switching each measure off in turn: frozen shell not integrated, shell-shell pairs skipped,
+evacuated particles removed. (Early stop is measured from the workflow's runs: see README.)
+
+    python benchmarks/bench_scene.py --cell results/cells/schwarz_p_L30_seed1_level_set.nc --t-star 1.0
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+import xarray as xr
+
+from tpmsflow import params
+from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state
+
+VARIANTS = {
+    "as shipped": {},
+    "shell integrated": {"integrate_frozen": True},
+    "shell-shell pairs evaluated": {"frozen_pairs": True},
+    "evacuated kept": {"remove_outside": False},
+}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--cell", required=True, help="carved cell NetCDF (tpmsflow.tpms.carve)")
+    ap.add_argument("--t-star", type=float, default=1.0, help="run length [t*]")
+    ap.add_argument("--kc", type=float, default=0.0, help="[J m-3]")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--repeats", type=int, default=1)
+    args = ap.parse_args(argv)
+    with xr.open_dataset(args.cell) as cell:
+        cell = cell.load()
+    L = float(cell.attrs["L"])
+    a = L / 2
+    kind = np.where(cell["kind"].values == 1, FROZEN, FREE)
+    steps = int(round(args.t_star * params.time_scale(L) / params.DT))
+    print(f"# {args.cell}: {int((kind == FREE).sum())} powder, {int((kind == FROZEN).sum())} shell; "
+          f"k_c = {args.kc:g} J m-3; {steps} steps (t* = {args.t_star}); {args.threads} thread(s)")
+    print("| variant | wall [s] (median) | free particle-steps | particle-steps/s | wall / as shipped | retention at end |")
+    print("|---|---|---|---|---|---|")
+    base = None
+    for name, opts in VARIANTS.items():
+        walls = []
+        for _ in range(args.repeats):
+            st = make_state(cell["position"].values, cell["radius"].values, kind=kind)
+            sim = Simulation(st, (-a,) * 3, (a,) * 3, Material(cohesion=args.kc), dt=params.DT,
+                             n_threads=args.threads, **opts)
+            sim.run(10)  # compiled, first lists built
+            t0 = time.perf_counter()
+            sim.run(steps - 10, every=1000, callback=lambda s: None)
+            walls.append(time.perf_counter() - t0)
+        w = float(np.median(walls))
+        base = base or w
+        print(f"| {name} | {w:.1f} | {sim.particle_steps:.3e} | {sim.particle_steps / w:.3e} | "
+              f"{w / base:.2f} | {sim.n_inside / sim.n_initial_free:.4f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
