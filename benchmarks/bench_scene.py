@@ -32,6 +32,7 @@ def main(argv=None):
     ap.add_argument("--kc", type=float, default=0.0, help="[J m-3]")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     args = ap.parse_args(argv)
     with xr.open_dataset(args.cell) as cell:
         cell = cell.load()
@@ -44,7 +45,8 @@ def main(argv=None):
     print("| variant | wall [s] (median) | free particle-steps | particle-steps/s | wall / as shipped | retention at end |")
     print("|---|---|---|---|---|---|")
     base = None
-    for name, opts in VARIANTS.items():
+    for name in args.variants:
+        opts = VARIANTS[name]
         walls = []
         for _ in range(args.repeats):
             st = make_state(cell["position"].values, cell["radius"].values, kind=kind)
