@@ -460,6 +460,7 @@ class Simulation:
         sim.material = material
         sim.wall_material = wall_material
         sim.n_threads = n_threads
+        sim.integrate_frozen = sim.frozen_pairs = False  # measurement switches are not resumed
         sim._set_threads()
         extra = {k[2:]: v for k, v in data.items() if k.startswith("x_")}
         return sim, extra
