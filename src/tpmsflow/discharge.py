@@ -62,14 +62,6 @@ class _Recorder:
         self.hists: list = [None] * self.n_snapshots
 
 
-def _max_overlap(sim) -> float:
-    try:
-        v = float(sim.max_overlap())
-    except Exception:  # noqa: BLE001 - no force evaluation yet
-        return float("nan")
-    return v
-
-
 def _slab(sim, d: float):
     snap = sim.snapshot()
     pos = np.asarray(snap["position"], float).reshape(-1, 3)
@@ -79,16 +71,10 @@ def _slab(sim, d: float):
 
 
 def _histograms(sim, settings: dict, d: float, weight: float):
-    try:
-        c = sim.contacts()
-        overlap = np.asarray(c["overlap"], float)
-        force = np.asarray(c["total_force"], float)
-    except Exception:  # noqa: BLE001 - no force evaluation yet: no contacts
-        overlap = np.zeros(0)
-        force = np.zeros(0)
-    if force.ndim == 2:
-        force = np.linalg.norm(force, axis=1)
-    force = np.abs(force)
+    # the engine records the contacts of the last step of every run() block, set-up included
+    c = sim.contacts()
+    overlap = np.asarray(c["overlap"], float)
+    force = np.asarray(c["total_force"], float)  # |F_n + F_t| >= 0
     o_edges = np.linspace(0.0, settings["overlap_max_over_d"], settings["overlap_bins"] + 1)
     f_edges = np.linspace(0.0, settings["force_max_over_weight"], settings["force_bins"] + 1)
     o, f = overlap / d, force / weight
@@ -336,7 +322,7 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
         rec.n_evacuated[i] = sim.n_evacuated
         rec.exits[i] = np.asarray(sim.exits_per_face(), np.int64)
         rec.kinetic_energy[i] = float(sim.kinetic_energy())
-        rec.max_overlap[i] = _max_overlap(sim)
+        rec.max_overlap[i] = sim.max_overlap()
 
     def record_snapshot(j, arrested_flag):
         rec.snap_time[j] = sim.time

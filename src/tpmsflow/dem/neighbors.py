@@ -95,14 +95,16 @@ def _cell_xyz(xi, lo, h, nc):
 
 
 @njit(parallel=True, cache=True)
-def count_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, counts):
-    """counts[i] = number of particles j of set s with |x_i - x_j| < r_i + r_j + skin.
+def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, counts, offsets, nb):
+    """Particles j of set s with |x_i - x_j| < r_i + r_j + skin, scanning the 27 cells around i.
 
-    ``same`` is True when set s is the set of i itself (then j == i is skipped).
+    ``fill`` False: ``counts[i]`` = how many. ``fill`` True: write them into CSR ``nb`` from
+    ``offsets[i]`` (same scan order). ``same``: set s is the set of i itself (skip j == i).
     """
     n = x.shape[0]
     for i in prange(n):
         ix, iy, iz = _cell_xyz(x[i], lo, h, nc)
+        k = offsets[i] if fill else 0
         c = 0
         for cz in range(max(iz - 1, 0), min(iz + 2, nc[2])):
             for cy in range(max(iy - 1, 0), min(iy + 2, nc[1])):
@@ -116,42 +118,25 @@ def count_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, counts):
                         dz = x[i, 2] - xs[j, 2]
                         cut = rad[i] + rads[j] + skin
                         if dx * dx + dy * dy + dz * dz < cut * cut:
+                            if fill:
+                                nb[k + c] = j
                             c += 1
-        counts[i] = c
-
-
-@njit(parallel=True, cache=True)
-def fill_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, offsets, nb):
-    """Write the neighbours counted by :func:`count_neighbors` into CSR ``nb`` (same scan order)."""
-    n = x.shape[0]
-    for i in prange(n):
-        ix, iy, iz = _cell_xyz(x[i], lo, h, nc)
-        k = offsets[i]
-        for cz in range(max(iz - 1, 0), min(iz + 2, nc[2])):
-            for cy in range(max(iy - 1, 0), min(iy + 2, nc[1])):
-                for cx in range(max(ix - 1, 0), min(ix + 2, nc[0])):
-                    cell = (cz * nc[1] + cy) * nc[0] + cx
-                    for j in range(start_s[cell], start_s[cell + 1]):
-                        if same and j == i:
-                            continue
-                        dx = x[i, 0] - xs[j, 0]
-                        dy = x[i, 1] - xs[j, 1]
-                        dz = x[i, 2] - xs[j, 2]
-                        cut = rad[i] + rads[j] + skin
-                        if dx * dx + dy * dy + dz * dz < cut * cut:
-                            nb[k] = j
-                            k += 1
+        if not fill:
+            counts[i] = c
 
 
 def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool):
     """CSR neighbour list (offsets int64 (n+1,), nb int32) of x against the binned set xs."""
     n = x.shape[0]
     counts = np.empty(n, INDEX)
-    count_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, counts)
     offsets = np.zeros(n + 1, INDEX)
+    nb = np.empty(0, NBR)
+    scan_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, False,
+                   counts, offsets, nb)
     np.cumsum(counts, out=offsets[1:])
     nb = np.empty(offsets[-1], NBR)
-    fill_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, offsets, nb)
+    scan_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, True,
+                   counts, offsets, nb)
     return offsets, nb
 
 
