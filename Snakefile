@@ -4,7 +4,8 @@
 #   -> aggregate (retention.nc, kinematics.nc) -> figures (results/figures/*.png, *.pdf)
 #
 # Default sweep: `snakemake --cores 2`; full study: `--configfile config/paper.yaml`;
-# on a cluster: `--profile profiles/slurm`. The config is checked against
+# on a cluster: `--profile profiles/slurm`. What each fidelity knob costs and changes:
+# `snakemake --cores 2 speed_vs_error` (results/speed_vs_error.{nc,md,png}). The config is checked against
 # workflow/schemas/config.schema.yaml before any job runs.
 
 from snakemake.utils import min_version
@@ -24,11 +25,12 @@ include: "workflow/rules/common.smk"
 
 
 wildcard_constraints:
-    geometry="|".join(GEOMETRIES),
-    kc="|".join(re.escape(k) for k in KC_KJ),
-    L=re.escape(L_LABEL),
-    seed="|".join(SEEDS),
-    shell=SHELL_RULE,
+    geometry="|".join(ALL_GEOMETRIES),
+    kc="|".join(re.escape(k) for k in ALL_KC),
+    L="|".join(re.escape(v) for v in ALL_L),
+    seed="|".join(ALL_SEEDS),
+    shell="|".join(ALL_SHELLS),
+    setting="|".join(re.escape(s) for s in SVE_RUNS),
 
 
 # every file of the sweep is a target, so a deleted intermediate (one run, one cell) is re-made
@@ -74,3 +76,4 @@ include: "workflow/rules/carve.smk"
 include: "workflow/rules/discharge.smk"
 include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/speed_vs_error.smk"

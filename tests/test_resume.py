@@ -20,7 +20,7 @@ from tpmsflow.packing import make_packing
 ROOT = Path(__file__).resolve().parents[1]
 
 #: data variables that legitimately differ between an interrupted and an uninterrupted run
-WALL_CLOCK = ["wall_time", "particle_steps_per_s"]
+WALL_CLOCK = ["wall_time", "particle_steps_per_s", "elapsed_wall_time"]
 
 
 def settings_for(cfg_overrides=None):

@@ -218,3 +218,30 @@ def test_killed_discharge_leaves_nothing_complete(tmp_path):
     snakemake(target, workdir=wd, configfile=long_cfg, timeout=900)
     with xr.open_dataset(wd / target) as ds:
         assert ds["retention"].values[0] == 1.0
+
+
+def test_speed_vs_error_target(sweep):
+    """`snakemake speed_vs_error` on the .test grid: the study's products, one row per (knob,
+    value), the early-stop settings cut from the conservative run, and the base's own runs shared."""
+    snakemake("speed_vs_error", workdir=sweep)
+    res = sweep / "results"
+    for name in ("speed_vs_error.nc", "speed_vs_error.md", "speed_vs_error.png", "speed_vs_error.pdf"):
+        assert (res / name).stat().st_size > 0, name
+    runs = sorted(p.relative_to(res / "speed_vs_error" / "runs").as_posix()
+                  for p in (res / "speed_vs_error" / "runs").glob("*/*.nc"))
+    assert runs == ["dt2us/schwarz_p_kc0_seed1.nc", "dt2us/schwarz_p_kc0_seed2.nc",
+                    "early_stop_ref/schwarz_p_kc0_seed1.nc", "early_stop_ref/schwarz_p_kc0_seed2.nc"]
+    with xr.open_dataset(res / "speed_vs_error.nc") as ds:
+        assert not variables.missing_metadata(ds)
+        assert sorted(ds["setting"].values) == ["base", "dt2us", "early_stop_ref", "window0.1"]
+        assert ds.sizes["row"] == 8  # dt: 2, window: 2, L, skin, ke, shell: 1 each
+        # the conservative run's own criterion is the base's (0.5 t*, 0.01): the base is that run
+        np.testing.assert_array_equal(ds["retention"].sel(setting="base"),
+                                      ds["retention"].sel(setting="early_stop_ref"))
+        ref_rows = ds["is_reference"].values == 1
+        assert np.all(ds["l2_distance_error"].values[ref_rows] == 0.0)
+        assert np.all(ds["wall_time"].values > 0) and np.all(ds["particle_steps"].values > 0)
+        assert ds["t50_star_noise"].attrs["units"] == "1"
+    text = (res / "speed_vs_error.md").read_text()
+    assert "| dt | 2 µs |" in text and "| dt | 1 µs | D |" in text
+    assert "Nothing to be done" in snakemake("-n", "speed_vs_error", workdir=sweep).out

@@ -140,6 +140,7 @@ def run_settings(cfg: dict) -> dict:
         "dt": cfg["run"]["dt"],
         "threads": cfg["run"]["threads"],
         "max_overlap_over_d": cfg["run"]["max_overlap_over_d"],
+        "skin_over_d": cfg["run"]["skin_over_d"],
         "progress_interval": cfg["run"]["progress_interval"],
         "young": m["young"],
         "poisson": m["poisson"],

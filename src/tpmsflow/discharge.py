@@ -56,6 +56,8 @@ class _Recorder:
         self.kinetic_energy = np.zeros(n)
         self.max_overlap = np.full(n, np.nan)
         self.arrested = np.zeros(n, np.int8)
+        self.elapsed_wall_time = np.full(n, np.nan)
+        self.cumulative_particle_steps = np.zeros(n, np.int64)
         self.snap_time = np.full(self.n_snapshots, np.nan)
         self.snap_arrested = np.zeros(self.n_snapshots, np.int8)
         self.slabs: list = [None] * self.n_snapshots
@@ -120,7 +122,8 @@ class _Checkpointer:
     """Periodic and SIGTERM checkpoints of one discharge run (see :func:`run_discharge`)."""
 
     _REC_ARRAYS = ("n_inside", "n_evacuated", "exits", "kinetic_energy", "max_overlap",
-                   "arrested", "snap_time", "snap_arrested")
+                   "arrested", "elapsed_wall_time", "cumulative_particle_steps", "snap_time",
+                   "snap_arrested")
 
     def __init__(self, path, interval, key, log, threads=None):
         from pathlib import Path
@@ -231,10 +234,11 @@ def make_simulation(cell: xr.Dataset, settings: dict, k_c: float, engine=None):
         young=settings["young"], poisson=settings["poisson"], restitution=settings["restitution"],
         friction=settings["friction"], cohesion=float(k_c),
     )
+    skin = settings.get("skin_over_d")
     return engine.Simulation(
         state, box_lo=(-a, -a, -a), box_hi=(a, a, a), material=mat, dt=settings["dt"],
         gravity=(0.0, 0.0, -params.GRAVITY), max_overlap=settings["max_overlap_over_d"],
-        n_threads=settings["threads"],
+        n_threads=settings["threads"], skin=None if skin is None else float(skin) * settings["d"],
     )
 
 
@@ -323,6 +327,9 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
         rec.exits[i] = np.asarray(sim.exits_per_face(), np.int64)
         rec.kinetic_energy[i] = float(sim.kinetic_energy())
         rec.max_overlap[i] = sim.max_overlap()
+        # cost so far (the speed-vs-error study replays early stops from these, tpmsflow.speed_vs_error)
+        rec.elapsed_wall_time[i] = _time.perf_counter() - wall0 + loop["wall_before"]
+        rec.cumulative_particle_steps[i] = sim.particle_steps
 
     def record_snapshot(j, arrested_flag):
         rec.snap_time[j] = sim.time
@@ -362,7 +369,8 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
         i_last = sample_index[stop_step]
         log(f"early stop ({stop_reason}) at t* = {stop_step * dt / T:.3f}: "
             f"remaining samples filled with the final state and flagged arrested")
-        for name in ("n_inside", "n_evacuated", "exits", "kinetic_energy", "max_overlap"):
+        for name in ("n_inside", "n_evacuated", "exits", "kinetic_energy", "max_overlap",
+                     "elapsed_wall_time", "cumulative_particle_steps"):
             arr = getattr(rec, name)
             arr[i_last + 1:] = arr[i_last]
         rec.arrested[i_last + 1:] = 1
@@ -430,6 +438,8 @@ def _assemble(cell, settings, k_c, rec, sample_steps, snap_ts, n0, d, L, dt, T) 
             "max_overlap": ("time", rec.max_overlap),
             "max_overlap_over_d": ("time", rec.max_overlap / d),
             "arrested": ("time", rec.arrested),
+            "elapsed_wall_time": ("time", rec.elapsed_wall_time),
+            "cumulative_particle_steps": ("time", rec.cumulative_particle_steps),
             "snapshot_arrested": ("snapshot", rec.snap_arrested),
             "slab_count": ("snapshot", counts),
             "slab_x": (("snapshot", "slab"), slab["x"].astype(np.float32)),

@@ -6,6 +6,7 @@ import re
 from pathlib import Path
 
 from tpmsflow.config import kc_label, run_settings
+from tpmsflow import speed_vs_error as sve
 
 GEOMETRIES = list(config["geometries"])
 KC_KJ = {kc_label(k): float(k) for k in config["k_c"]}
@@ -13,6 +14,17 @@ L_LABEL = kc_label(config["L_over_d"])
 SEEDS = [str(s) for s in config["seeds"]]
 SHELL_RULE = config["shell"]["rule"]
 MATPLOTLIBRC = str(Path(workflow.basedir) / "workflow" / "matplotlibrc")
+
+# the speed-vs-error study (workflow/rules/speed_vs_error.smk): its settings and their configs
+SVE = sve.plan(config)
+SVE_CONFIGS = {label: SVE.config_of(config, label) for label in SVE.settings}
+SVE_RUNS = SVE.runs()
+# every value a wildcard may take, main sweep and study together
+ALL_GEOMETRIES = sorted(set(GEOMETRIES) | set(config["speed_vs_error"]["geometries"]))
+ALL_KC = sorted(set(KC_KJ) | {kc_label(k) for k in config["speed_vs_error"]["k_c"]})
+ALL_L = sorted({L_LABEL} | {kc_label(c["L_over_d"]) for c in SVE_CONFIGS.values()})
+ALL_SEEDS = sorted(set(SEEDS) | {str(s) for s in config["speed_vs_error"]["seeds"]})
+ALL_SHELLS = sorted({SHELL_RULE} | {c["shell"]["rule"] for c in SVE_CONFIGS.values()})
 
 
 def sort_keys(value):
@@ -97,8 +109,8 @@ def get_seed(wildcards):
 
 
 def get_cell_length(wildcards):
-    """Cube edge L [m]."""
-    return float(config["L_over_d"]) * float(config["particle"]["diameter"])
+    """Cube edge L [m] of the packing (its L wildcard is L / d)."""
+    return float(wildcards.L) * float(config["particle"]["diameter"])
 
 
 def get_shell_thickness(wildcards):
@@ -144,21 +156,68 @@ def get_run_config(wildcards):
     return sort_keys(cfg)
 
 
-def estimate_powder_particles():
+def estimate_powder_particles(L_over_d=None):
     """Rough powder count: half the cube at solid fraction phi (sizes resources only)."""
-    n_total = config["particle"]["phi"] * config["L_over_d"] ** 3 / (math.pi / 6.0)
+    L_over_d = config["L_over_d"] if L_over_d is None else L_over_d
+    n_total = config["particle"]["phi"] * L_over_d**3 / (math.pi / 6.0)
     return 0.5 * n_total
 
 
 def estimate_discharge_runtime(wildcards, threads):
     """Runtime resource of a discharge job [min], from the assumed throughput per thread."""
-    settings = run_settings(config)
+    cfg = SVE_CONFIGS[wildcards.setting] if hasattr(wildcards, "setting") else config
+    settings = run_settings(cfg)
     steps = settings["duration"] / settings["dt"]
     rate = config["run"]["expected_particle_steps_per_s"] * threads
-    return int(math.ceil(1.5 * estimate_powder_particles() * steps / rate / 60.0)) + 5
+    n = estimate_powder_particles(cfg["L_over_d"])
+    return int(math.ceil(1.5 * n * steps / rate / 60.0)) + 5
 
 
 def estimate_memory_mb(wildcards):
-    """mem_mb resource of a packing, carving or discharge job."""
-    n_total = 2.0 * estimate_powder_particles()
+    """mem_mb resource of a packing, carving or discharge job (its cell size from the L wildcard,
+    or the study setting's)."""
+    if hasattr(wildcards, "L"):
+        L = float(wildcards.L)
+    elif hasattr(wildcards, "setting"):
+        L = float(SVE_CONFIGS[wildcards.setting]["L_over_d"])
+    else:
+        L = float(config["L_over_d"])
+    n_total = 2.0 * estimate_powder_particles(L)
     return int(1000 + 5e-3 * n_total)
+
+
+# --- the speed-vs-error study (workflow/rules/speed_vs_error.smk) ---------------------------
+
+
+def sve_cell(wildcards):
+    cfg = SVE_CONFIGS[wildcards.setting]
+    return "results/cells/{}_L{}_seed{}_{}.nc".format(
+        wildcards.geometry,
+        kc_label(cfg["L_over_d"]),
+        wildcards.seed,
+        cfg["shell"]["rule"],
+    )
+
+
+def sve_settings(wildcards):
+    settings = run_settings(SVE_CONFIGS[wildcards.setting])
+    settings.pop("threads")
+    return sort_keys(settings)
+
+
+def sve_run_config(wildcards):
+    cfg = {
+        k: v for k, v in SVE_CONFIGS[wildcards.setting].items() if k != "speed_vs_error"
+    }
+    cfg["run"] = {
+        k: v
+        for k, v in cfg["run"].items()
+        if k not in ("threads", "expected_particle_steps_per_s")
+    }
+    cfg.update(
+        geometry=wildcards.geometry,
+        k_c=float(wildcards.kc),
+        seed=int(wildcards.seed),
+        speed_vs_error_setting=wildcards.setting,
+    )
+    return sort_keys(cfg)

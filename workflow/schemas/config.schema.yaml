@@ -183,6 +183,15 @@ properties:
         exclusiveMinimum: 0
         maximum: 1
         default: 0.15
+      skin_over_d:
+        description: >-
+          Verlet skin of the neighbour lists over d (lists are rebuilt when a particle has moved
+          half of it); changes speed only, not the contact law: see results/speed_vs_error.md
+        unit: "1"
+        type: number
+        minimum: 0.02
+        maximum: 1
+        default: 0.15
       checkpoint_interval:
         description: >-
           wall-clock interval between checkpoints of a discharge run (results/checkpoints/);
@@ -324,3 +333,172 @@ properties:
           minimum: 0
           maximum: 200
         default: []
+  speed_vs_error:
+    description: >
+      the speed-vs-error study (snakemake speed_vs_error; tpmsflow.speed_vs_error): one knob at a
+      time away from this config's values, every case and seed, errors against each knob's finest
+      value beside the seed-to-seed noise floor. Each knob list must contain this config's value.
+    unit: "-"
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      grid:
+        description: which knob lists to run (small fits one 2-core machine in about an hour)
+        unit: "-"
+        type: string
+        enum: [small, full]
+        default: small
+      geometries:
+        description: geometries of the study's cases
+        unit: "-"
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          type: string
+          enum: [schwarz_p, gyroid, diamond, iwp, frd, i2y]
+        default: [schwarz_p, gyroid]
+      k_c:
+        description: cohesion energy densities of the study's cases
+        unit: kJ m-3
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          type: number
+          minimum: 0
+          maximum: 200
+        default: [0, 35]
+      seeds:
+        description: packing seeds of every case (at least 2, for the noise floor)
+        unit: "1"
+        type: array
+        minItems: 2
+        uniqueItems: true
+        items:
+          type: integer
+          minimum: 0
+          maximum: 2147483647
+        default: [1, 2, 3]
+      duration_t_star:
+        description: run length of every study run
+        unit: "1"
+        type: number
+        exclusiveMinimum: 0
+        maximum: 100
+        default: 8.25
+      sample_interval_t_star:
+        description: retention sampling interval of the study runs (the common t* grid)
+        unit: "1"
+        type: number
+        exclusiveMinimum: 0
+        maximum: 10
+        default: 0.0825
+      small: &knobs
+        description: knob lists of the small grid
+        unit: "-"
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          dt:
+            description: time steps
+            unit: s
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, exclusiveMinimum: 0, maximum: 1.0e-04}
+            default: [5.0e-07, 1.0e-06, 2.0e-06, 4.0e-06]
+          L_over_d:
+            description: cube edges over d
+            unit: "1"
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, minimum: 8, maximum: 200}
+            default: [20, 30, 40]
+          skin_over_d:
+            description: neighbour skins over d
+            unit: "1"
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, minimum: 0.02, maximum: 1}
+            default: [0.1, 0.15]
+          early_stop_window_t_star:
+            description: early-stop windows
+            unit: "1"
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, exclusiveMinimum: 0, maximum: 100}
+            default: [0.25, 0.5, 1.0, 2.0]
+          early_stop_ke_ratio:
+            description: early-stop kinetic-energy thresholds (per particle, over m g d)
+            unit: "1"
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, exclusiveMinimum: 0, maximum: 1000}
+            default: [0.1, 0.01, 0.001]
+          shell_rule:
+            description: shell rules (level_set is the reference)
+            unit: "-"
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: string, enum: [level_set, distance]}
+            default: [level_set, distance]
+      full:
+        <<: *knobs
+        description: knob lists of the full grid (several hours on 2 cores; meant for a cluster)
+        properties:
+          dt:
+            description: time steps
+            unit: s
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, exclusiveMinimum: 0, maximum: 1.0e-04}
+            default: [5.0e-07, 1.0e-06, 2.0e-06, 4.0e-06]
+          L_over_d:
+            description: cube edges over d
+            unit: "1"
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, minimum: 8, maximum: 200}
+            default: [20, 30, 40, 60, 100]
+          skin_over_d:
+            description: neighbour skins over d
+            unit: "1"
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, minimum: 0.02, maximum: 1}
+            default: [0.1, 0.15, 0.3]
+          early_stop_window_t_star:
+            description: early-stop windows
+            unit: "1"
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, exclusiveMinimum: 0, maximum: 100}
+            default: [0.25, 0.5, 1.0, 2.0, 4.0]
+          early_stop_ke_ratio:
+            description: early-stop kinetic-energy thresholds (per particle, over m g d)
+            unit: "1"
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, exclusiveMinimum: 0, maximum: 1000}
+            default: [0.1, 0.01, 0.001, 0.0001]
+          shell_rule:
+            description: shell rules (level_set is the reference)
+            unit: "-"
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: string, enum: [level_set, distance]}
+            default: [level_set, distance]
