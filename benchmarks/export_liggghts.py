@@ -266,7 +266,7 @@ def main(argv=None):
     ap.add_argument("--codes", nargs="+", default=["liggghts", "ours"], choices=["liggghts", "ours"])
     ap.add_argument("--json", help="write the curves here")
     args = ap.parse_args(argv)
-    out = Path(args.out)
+    out = Path(args.out).resolve()  # LIGGGHTS runs with its cwd there: relative paths would break
     out.mkdir(parents=True, exist_ok=True)
     cell_path = Path(args.cell) if args.cell else make_cell(args.L_over_d, args.seed, out)
     cell = load_cell(cell_path)

@@ -98,3 +98,28 @@ def test_strongest_cohesion_resting_pair_keeps_equilibrium_without_creep():
     c = sim.contacts()
     assert c["overlap"][0] == pytest.approx(d_eq, rel=1e-6)
     assert max(ke) < 1e-30  # [J]; the weight's energy over d_eq is ~1e-16 J
+
+
+@pytest.mark.slow
+def test_long_run_round_off_resting_pile_stays_at_rest():
+    """10^6 steps of a resting pile (64 spheres settled under gravity in a closed frozen box, e =
+    0.64, mu = 0.5): round-off must not pump energy in. Measured (2026-12-14): after settling, the
+    kinetic energy per particle stays ~1e-25 m g d and the potential energy drifts ~1e-15 m g d
+    per particle over 2e5 steps; the bounds below leave 10^6-10^13 of margin and still catch any
+    creep that moves the pile by 1e-9 d."""
+    from test_invariants import gas_in_frozen_box
+
+    st, lo, hi = gas_in_frozen_box(n_side=4, speed=0.0, seed=1)
+    sim = Simulation(st, lo, hi, Material(restitution=0.64, friction=0.5), dt=1e-6, n_threads=1)
+    sim.run(100_000)  # settle
+    nf = sim.n_inside
+    unit = nf * mass() * GRAVITY * D  # m g d per particle, times N
+    pe = lambda s: mass() * GRAVITY * float(np.sum(s.x[:nf, 2]))
+    pe0, ke, dpe = pe(sim), [], []
+    overlap0 = sim.max_overlap()
+    sim.run(1_000_000, callback=lambda s: (ke.append(s.kinetic_energy()), dpe.append(pe(s) - pe0)),
+            every=20_000)
+    assert len(ke) == 50 and sim.n_inside == nf
+    assert np.all(np.isfinite(ke)) and max(ke) / unit < 1e-12
+    assert max(abs(x) for x in dpe) / unit < 1e-9  # the pile has not moved (sinks or rises)
+    assert sim.max_overlap() == pytest.approx(overlap0, rel=1e-9)
