@@ -243,5 +243,5 @@ def test_speed_vs_error_target(sweep):
         assert np.all(ds["wall_time"].values > 0) and np.all(ds["particle_steps"].values > 0)
         assert ds["t50_star_noise"].attrs["units"] == "1"
     text = (res / "speed_vs_error.md").read_text()
-    assert "| dt | 2 µs |" in text and "| dt | 1 µs | D |" in text
+    assert "| dt | 2 µs |  |" in text and "| dt | 1 µs | RD |" in text  # 1 us: finest and default
     assert "Nothing to be done" in snakemake("-n", "speed_vs_error", workdir=sweep).out
