@@ -216,6 +216,19 @@ class _Checkpointer:
             self.path.unlink(missing_ok=True)
 
 
+def early_stop_reason(n_inside: int, steps_since_exit: int, kinetic_energy: float, window_steps: int,
+                      ke_ratio: float, mass: float, d: float) -> str | None:
+    """The early-stop rule at one sample: ``"empty"``, ``"arrested"`` (no exit for
+    ``window_steps`` and kinetic energy [J] at most ``ke_ratio`` m g d per particle inside) or
+    None. It reads only what a sample records, so it can be replayed on a run's samples
+    (:func:`tpmsflow.speed_vs_error.replay_early_stop`)."""
+    if n_inside == 0:
+        return "empty"
+    if steps_since_exit >= window_steps and kinetic_energy <= ke_ratio * n_inside * mass * params.GRAVITY * d:
+        return "arrested"
+    return None
+
+
 def make_simulation(cell: xr.Dataset, settings: dict, k_c: float, engine=None):
     """The engine's ``Simulation`` for ``cell`` at cohesion ``k_c`` [J m-3], powder at rest."""
     if engine is None:
@@ -353,13 +366,9 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
                 if sim.n_evacuated != loop["last_evacuated"]:
                     loop["last_evacuated"], loop["last_exit_step"] = sim.n_evacuated, ev
                 if settings["early_stop"] and ev < n_total:
-                    ke_limit = (settings["early_stop_ke_ratio"] * sim.n_inside * mass
-                                * params.GRAVITY * d)
-                    if sim.n_inside == 0:
-                        stop_reason = "empty"
-                    elif (ev - loop["last_exit_step"] >= window_steps
-                          and sim.kinetic_energy() <= ke_limit):
-                        stop_reason = "arrested"
+                    stop_reason = early_stop_reason(
+                        sim.n_inside, ev - loop["last_exit_step"], sim.kinetic_energy(),
+                        window_steps, settings["early_stop_ke_ratio"], mass, d) or "completed"
                     if stop_reason != "completed":
                         stop_step = ev
                         break

@@ -50,6 +50,7 @@ import xarray as xr
 from . import io, params, variables
 from .aggregate import crossing_time
 from .config import ConfigError, kc_label, validate
+from .discharge import early_stop_reason
 
 #: knob -> (config path, finest-value rule, unit, file label format, description)
 KNOBS = {
@@ -212,11 +213,10 @@ def replay_early_stop(run: xr.Dataset, window_t_star: float, ke_ratio: float) ->
             break  # the source run stopped before: the criterion was checked up to here
         if n_ev[i] != last_ev:
             last_ev, last_step = n_ev[i], ev
-        if ev < n_total:
-            limit = ke_ratio * n_in[i] * mass * params.GRAVITY * d
-            if n_in[i] == 0 or (ev - last_step >= window_steps and ke[i] <= limit):
-                stop = i
-                break
+        if ev < n_total and early_stop_reason(int(n_in[i]), int(ev - last_step), float(ke[i]),
+                                              window_steps, ke_ratio, mass, d):
+            stop = i
+            break
     src_stop = int(np.argmax(arrested)) - 1 if arrested.any() else None
     if src_stop is not None and stop is None:
         raise ValueError(
