@@ -171,7 +171,14 @@ def plot_contact_histograms(ds: xr.Dataset, geometry: str, k_c: float, seed: int
 
 
 def save(fig: Figure, *paths) -> None:
-    """Save ``fig`` to each path (format from the suffix) and close it."""
+    """Save ``fig`` to each path (format from the suffix; written to a temporary name in the same
+    folder, then renamed, so no half-written figure is left) and close it."""
+    import os
+    from pathlib import Path
+
     for p in paths:
-        fig.savefig(p)
+        p = Path(p)
+        tmp = p.with_name(f".{p.stem}.tmp{p.suffix}")
+        fig.savefig(tmp)
+        os.replace(tmp, p)
     plt.close(fig)

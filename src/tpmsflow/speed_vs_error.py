@@ -555,17 +555,6 @@ def figure(ds: xr.Dataset, path_png, path_pdf=None) -> None:
     fig.suptitle("Speed against error: one knob at a time away from the default config; error against "
                  f"each knob's finest value over the seed-to-seed noise floor (bottom line: ≤ {floor:g})",
                  fontsize=9)
-    for p in (path_png, path_pdf):
-        if p:
-            _save_atomic(fig, p)
-    plt.close(fig)
+    from .plotting import save
 
-
-def _save_atomic(fig, path):
-    import os
-    from pathlib import Path
-
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp)
-    os.replace(tmp, path)
+    save(fig, *(p for p in (path_png, path_pdf) if p))
