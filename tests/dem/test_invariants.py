@@ -126,11 +126,15 @@ def test_neighbor_list_equals_brute_force(seed):
                      skin=0.3 * D, max_overlap=0.99)
 
     def check():
-        got_f = {(int(sim.pid[i]), int(sim.pid[j])) for i in range(sim.n_free)
-                 for j in sim.nbf[sim.offf[i]:sim.offf[i + 1]]}
+        # free-free: a half list, every unordered pair exactly once, listed under the lower row
+        rows = [(i, int(j)) for i in range(sim.n_free) for j in sim.nbf[sim.offf[i]:sim.offf[i + 1]]]
+        assert all(i < j for i, j in rows)
+        got_f = [frozenset((int(sim.pid[i]), int(sim.pid[j]))) for i, j in rows]
+        assert len(set(got_f)) == len(got_f)
+        got_f = set(got_f)
         got_w = {(int(sim.pid[i]), int(sim.pidw[j])) for i in range(sim.n_free)
                  for j in sim.nbw[sim.offw[i]:sim.offw[i + 1]]}
-        ref_f = {(int(sim.pid[i]), int(sim.pid[j])) for i, j in
+        ref_f = {frozenset((int(sim.pid[i]), int(sim.pid[j]))) for i, j in
                  brute_force_pairs(sim.x, sim.radius, sim.x, sim.radius, sim.skin, True)}
         ref_w = {(int(sim.pid[i]), int(sim.pidw[j])) for i, j in
                  brute_force_pairs(sim.x, sim.radius, sim.xw, sim.radw, sim.skin, False)}

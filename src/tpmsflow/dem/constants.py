@@ -27,6 +27,11 @@ DEFAULT_MAX_OVERLAP = 0.15
 #: so that the reduction does not depend on how many threads run it
 N_CHUNKS = 64
 
+#: number of z-layer units of the half-list force kernel (fewer when the grid has fewer
+#: layers); fixed, not the thread count, so that the summation order does not depend on it.
+#: Even units run in parallel, then odd ones: 16 units = 8 per phase, 4 per thread on 2 threads
+N_UNITS = 16
+
 #: status codes returned by the numba time loop
 STATUS_DONE = 0
 STATUS_REBUILD = 1

@@ -96,8 +96,9 @@ def pair_force(dx, dy, dz, r2, ri, rj, ms,
 
     ``cn``, ``ct``: damping prefactors of :func:`pair_coefficients`.
 
-    Returns (fx, fy, fz, tx, ty, tz, delta, fn_total): force on i [N], torque on i [N m],
-    overlap [m], signed normal force incl. cohesion [N].
+    Returns (fx, fy, fz, qx, qy, qz, delta, fn_total): force on i [N], q = n x F_t [N] (the
+    torque on i is -(r_i - delta/2) q, on j -(r_j - delta/2) q [N m]), overlap [m], signed
+    normal force incl. cohesion [N].
 
     Cost notes (measured on the 50k dense bench, 1 thread): one shared square root for both
     damping coefficients and a squared Coulomb test (sqrt only when sliding) gave ~10 %.
@@ -171,11 +172,11 @@ def pair_force(dx, dy, dz, r2, ri, rj, ms,
     fx = fn * nx + ftx
     fy = fn * ny + fty
     fz = fn * nz + ftz
-    # torque on i: -c_i n x F_t
-    tx = -ci * (ny * ftz - nz * fty)
-    ty = -ci * (nz * ftx - nx * ftz)
-    tz = -ci * (nx * fty - ny * ftx)
-    return fx, fy, fz, tx, ty, tz, delta, fn
+    # torque on i is -c_i n x F_t, on j -c_j n x F_t: the caller applies the lever arms
+    qx = ny * ftz - nz * fty
+    qy = nz * ftx - nx * ftz
+    qz = nx * fty - ny * ftx
+    return fx, fy, fz, qx, qy, qz, delta, fn
 
 
 def lens_area(r, ri, rj):

@@ -5,9 +5,10 @@ the new positions and the half-step velocities (:func:`compute_forces`), half ki
 (:func:`final_integrate`). Only free particles are ever integrated; frozen ones only appear as
 partners in ``compute_forces``.
 
-Threading: every kernel is a ``prange`` over free particles in which iteration i writes only
-row i (full neighbour lists), so there are no races and no atomics, and the result does not
-depend on the number of threads. Max reductions run over ``N_CHUNKS`` fixed chunks.
+Threading: the integration kernels are ``prange`` loops over free particles in which iteration i
+writes only row i; the force kernel runs the half list's units of one parity at a time (see
+:mod:`tpmsflow.dem.neighbors`). No races, no atomics, and the result does not depend on the
+number of threads. Max reductions run over ``N_CHUNKS`` fixed chunks.
 """
 
 from __future__ import annotations
@@ -22,113 +23,161 @@ from .contact import P_GN, P_GSTAR, P_GT, P_KC, P_MU, P_YSTAR, pair_force
 
 
 @njit(parallel=True, cache=True)
-def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
-                   xw, radw,
-                   offf, nbf, histf, offw, nbw, histw,
-                   pff, pfw, gx, gy, gz, dt, record, recf, recw):
-    """Forces f [N] and torques t [N m] on the n free particles; ``ovl[i] = max delta/(r_i+r_j)``.
+def _init_forces(n, mass, f, t, ovl, gx, gy, gz):
+    for i in prange(n):
+        f[i, 0] = mass[i] * gx
+        f[i, 1] = mass[i] * gy
+        f[i, 2] = mass[i] * gz
+        t[i, 0] = 0.0
+        t[i, 1] = 0.0
+        t[i, 2] = 0.0
+        ovl[i] = 0.0
 
-    When ``record`` is true, ``recf[k]``/``recw[k]`` get (delta [m], normal force [N], |F| [N])
-    of list entry k (delta = 0 for entries not in contact).
-    """
+
+@njit(parallel=True, cache=True)
+def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl,
+                 xw, radw, offf, nbf, histf, offw, nbw, histw,
+                 pff, pfw, dt, record, recf, recw):
+    """Contacts of the units of one parity (``phase``): units 2u + phase run in parallel."""
     yff, gff, mff, kff = pff[P_YSTAR], pff[P_GSTAR], pff[P_MU], pff[P_KC]
     nff, tff = pff[P_GN], pff[P_GT]
     yfw, gfw, mfw, kfw = pfw[P_YSTAR], pfw[P_GSTAR], pfw[P_MU], pfw[P_KC]
     nfw, tfw = pfw[P_GN], pfw[P_GT]
-    for i in prange(n):
-        xi0 = x[i, 0]
-        xi1 = x[i, 1]
-        xi2 = x[i, 2]
-        ri = rad[i]
-        mi = mass[i]
-        fx = mi * gx
-        fy = mi * gy
-        fz = mi * gz
-        tx = 0.0
-        ty = 0.0
-        tz = 0.0
-        omax = 0.0
-        for k in range(offf[i], offf[i + 1]):
-            j = nbf[k]
-            dx = xi0 - x[j, 0]
-            dy = xi1 - x[j, 1]
-            dz = xi2 - x[j, 2]
-            r2 = dx * dx + dy * dy + dz * dz
-            cut = ri + rad[j]
-            if r2 >= cut * cut:
-                # contact open: spring zeroed (written only when needed, saves stores)
-                if histf[k, 0] != 0.0 or histf[k, 1] != 0.0 or histf[k, 2] != 0.0:
-                    histf[k, 0] = 0.0
-                    histf[k, 1] = 0.0
-                    histf[k, 2] = 0.0
+    nu = units.shape[0] - 1
+    for uu in prange((nu - phase + 1) // 2):
+        u = 2 * uu + phase
+        for i in range(units[u], units[u + 1]):
+            xi0 = x[i, 0]
+            xi1 = x[i, 1]
+            xi2 = x[i, 2]
+            ri = rad[i]
+            mi = mass[i]
+            fx = 0.0
+            fy = 0.0
+            fz = 0.0
+            tx = 0.0
+            ty = 0.0
+            tz = 0.0
+            omax = ovl[i]
+            # free-free half list: each pair once, the force added to i and subtracted from j
+            for k in range(offf[i], offf[i + 1]):
+                j = nbf[k]
+                dx = xi0 - x[j, 0]
+                dy = xi1 - x[j, 1]
+                dz = xi2 - x[j, 2]
+                r2 = dx * dx + dy * dy + dz * dz
+                rj = rad[j]
+                cut = ri + rj
+                if r2 >= cut * cut:
+                    # contact open: spring zeroed (written only when needed, saves stores)
+                    if histf[k, 0] != 0.0 or histf[k, 1] != 0.0 or histf[k, 2] != 0.0:
+                        histf[k, 0] = 0.0
+                        histf[k, 1] = 0.0
+                        histf[k, 2] = 0.0
+                    if record:
+                        recf[k, 0] = 0.0
+                        recf[k, 1] = 0.0
+                        recf[k, 2] = 0.0
+                    continue
+                mj = mass[j]
+                ms = mi * mj / (mi + mj)
+                cfx, cfy, cfz, ctx, cty, ctz, delta, fn = pair_force(
+                    dx, dy, dz, r2, ri, rj, ms,
+                    v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
+                    w[i, 0], w[i, 1], w[i, 2], w[j, 0], w[j, 1], w[j, 2],
+                    histf, k, yff, gff, nff, tff, mff, kff, dt)
+                # torque -c n x F_t on both (n and F_t both flip sign seen from j)
+                ci = ri - 0.5 * delta
+                cj = rj - 0.5 * delta
+                fx += cfx
+                fy += cfy
+                fz += cfz
+                tx -= ci * ctx
+                ty -= ci * cty
+                tz -= ci * ctz
+                f[j, 0] -= cfx
+                f[j, 1] -= cfy
+                f[j, 2] -= cfz
+                t[j, 0] -= cj * ctx
+                t[j, 1] -= cj * cty
+                t[j, 2] -= cj * ctz
+                o = delta / cut
+                if o > omax:
+                    omax = o
+                if o > ovl[j]:
+                    ovl[j] = o
                 if record:
-                    recf[k, 0] = 0.0
-                    recf[k, 1] = 0.0
-                    recf[k, 2] = 0.0
-                continue
-            mj = mass[j]
-            ms = mi * mj / (mi + mj)
-            cfx, cfy, cfz, ctx, cty, ctz, delta, fn = pair_force(
-                dx, dy, dz, r2, ri, rad[j], ms,
-                v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
-                w[i, 0], w[i, 1], w[i, 2], w[j, 0], w[j, 1], w[j, 2],
-                histf, k, yff, gff, nff, tff, mff, kff, dt)
-            fx += cfx
-            fy += cfy
-            fz += cfz
-            tx += ctx
-            ty += cty
-            tz += ctz
-            o = delta / cut
-            if o > omax:
-                omax = o
-            if record:
-                recf[k, 0] = delta
-                recf[k, 1] = fn
-                recf[k, 2] = math.sqrt(cfx * cfx + cfy * cfy + cfz * cfz)
-        for k in range(offw[i], offw[i + 1]):
-            j = nbw[k]
-            dx = xi0 - xw[j, 0]
-            dy = xi1 - xw[j, 1]
-            dz = xi2 - xw[j, 2]
-            r2 = dx * dx + dy * dy + dz * dz
-            cut = ri + radw[j]
-            if r2 >= cut * cut:
-                if histw[k, 0] != 0.0 or histw[k, 1] != 0.0 or histw[k, 2] != 0.0:
-                    histw[k, 0] = 0.0
-                    histw[k, 1] = 0.0
-                    histw[k, 2] = 0.0
+                    recf[k, 0] = delta
+                    recf[k, 1] = fn
+                    recf[k, 2] = math.sqrt(cfx * cfx + cfy * cfy + cfz * cfz)
+            for k in range(offw[i], offw[i + 1]):
+                j = nbw[k]
+                dx = xi0 - xw[j, 0]
+                dy = xi1 - xw[j, 1]
+                dz = xi2 - xw[j, 2]
+                r2 = dx * dx + dy * dy + dz * dz
+                cut = ri + radw[j]
+                if r2 >= cut * cut:
+                    if histw[k, 0] != 0.0 or histw[k, 1] != 0.0 or histw[k, 2] != 0.0:
+                        histw[k, 0] = 0.0
+                        histw[k, 1] = 0.0
+                        histw[k, 2] = 0.0
+                    if record:
+                        recw[k, 0] = 0.0
+                        recw[k, 1] = 0.0
+                        recw[k, 2] = 0.0
+                    continue
+                # a frozen partner is infinitely heavy: m* = m_i
+                cfx, cfy, cfz, ctx, cty, ctz, delta, fn = pair_force(
+                    dx, dy, dz, r2, ri, radw[j], mi,
+                    v[i, 0], v[i, 1], v[i, 2],
+                    w[i, 0], w[i, 1], w[i, 2], 0.0, 0.0, 0.0,
+                    histw, k, yfw, gfw, nfw, tfw, mfw, kfw, dt)
+                ci = ri - 0.5 * delta
+                fx += cfx
+                fy += cfy
+                fz += cfz
+                tx -= ci * ctx
+                ty -= ci * cty
+                tz -= ci * ctz
+                o = delta / cut
+                if o > omax:
+                    omax = o
                 if record:
-                    recw[k, 0] = 0.0
-                    recw[k, 1] = 0.0
-                    recw[k, 2] = 0.0
-                continue
-            # a frozen partner is infinitely heavy: m* = m_i
-            cfx, cfy, cfz, ctx, cty, ctz, delta, fn = pair_force(
-                dx, dy, dz, r2, ri, radw[j], mi,
-                v[i, 0], v[i, 1], v[i, 2],
-                w[i, 0], w[i, 1], w[i, 2], 0.0, 0.0, 0.0,
-                histw, k, yfw, gfw, nfw, tfw, mfw, kfw, dt)
-            fx += cfx
-            fy += cfy
-            fz += cfz
-            tx += ctx
-            ty += cty
-            tz += ctz
-            o = delta / cut
-            if o > omax:
-                omax = o
-            if record:
-                recw[k, 0] = delta
-                recw[k, 1] = fn
-                recw[k, 2] = math.sqrt(cfx * cfx + cfy * cfy + cfz * cfz)
-        f[i, 0] = fx
-        f[i, 1] = fy
-        f[i, 2] = fz
-        t[i, 0] = tx
-        t[i, 1] = ty
-        t[i, 2] = tz
-        ovl[i] = omax
+                    recw[k, 0] = delta
+                    recw[k, 1] = fn
+                    recw[k, 2] = math.sqrt(cfx * cfx + cfy * cfy + cfz * cfz)
+            f[i, 0] += fx
+            f[i, 1] += fy
+            f[i, 2] += fz
+            t[i, 0] += tx
+            t[i, 1] += ty
+            t[i, 2] += tz
+            ovl[i] = omax
+
+
+@njit(cache=True)
+def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
+                   xw, radw,
+                   offf, nbf, histf, offw, nbw, histw, units,
+                   pff, pfw, gx, gy, gz, dt, record, recf, recw):
+    """Forces f [N] and torques t [N m] on the n free particles; ``ovl[i] = max delta/(r_i+r_j)``.
+
+    Free-free pairs come from the half list (each evaluated once; the force on j is the exact
+    negative of the force on i, so Newton's third law holds bitwise); ``units`` (see
+    :func:`~tpmsflow.dem.neighbors.layer_units`) are processed even ones in parallel, then odd
+    ones, so the sum on each particle is taken in the same order for any thread count.
+    When ``record`` is true, ``recf[k]``/``recw[k]`` get (delta [m], normal force [N], |F| [N])
+    of list entry k (delta = 0 for entries not in contact).
+
+    Measured (dense settled 50k bed, k_c = 0, 1 thread, quiet VM): the half list with unit
+    phases replaced a full list evaluated from both sides: forces 222 -> 134 ns per
+    particle-step, whole run 4.12e6 -> 6.62e6 particle-steps/s (1 thread), 7.94e6 -> 1.24e7 (2).
+    """
+    _init_forces(n, mass, f, t, ovl, gx, gy, gz)
+    for phase in range(2):
+        _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, histf,
+                     offw, nbw, histw, pff, pfw, dt, record, recf, recw)
 
 
 @njit(parallel=True, cache=True)
@@ -199,7 +248,7 @@ def final_integrate(n, v, w, f, t, rad, mass, dt):
 
 @njit(cache=True)
 def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, x0, lo, hi, exit_step, exit_face,
-            chunk_max, xw, radw, offf, nbf, histf, offw, nbw, histw, pff, pfw,
+            chunk_max, xw, radw, offf, nbf, histf, offw, nbw, histw, units, pff, pfw,
             gx, gy, gz, dt, rebuild_d2, guard_s2, recf, recw):
     """Run up to ``nsteps`` whole steps without leaving compiled code.
 
@@ -221,6 +270,6 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, x0, lo, hi, exit_st
         if dmax > rebuild_d2:
             return s + 1, STATUS_REBUILD
         compute_forces(n, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, histf,
-                       offw, nbw, histw, pff, pfw, gx, gy, gz, dt, False, recf, recw)
+                       offw, nbw, histw, units, pff, pfw, gx, gy, gz, dt, False, recf, recw)
         final_integrate(n, v, w, f, t, rad, mass, dt)
     return nsteps, STATUS_DONE

@@ -1,9 +1,15 @@
 """Neighbour search: a uniform cell grid plus a Verlet skin, CSR neighbour lists.
 
-Free particles keep two full lists (every free particle lists all its neighbours, so each
-thread writes only its own particle: race-free, deterministic, and bitwise independent of the
-thread count): free-free (``nbf``) and free-frozen (``nbw``). Frozen particles are binned once
-into their own grid at set-up; frozen-frozen pairs never appear.
+Free particles keep two CSR lists: free-free (``nbf``), a *half* list (pair i < j listed once,
+under i, in the spatially sorted order), and free-frozen (``nbw``), listed under the free
+particle. Frozen particles are binned once into their own grid at set-up; frozen-frozen pairs
+never appear.
+
+The half list is paired with a split of the sorted particles into *units* of whole z-layers of
+cells (:func:`layer_units`): a pair of unit u joins particles of unit u or the first layer of
+unit u + 1, so units of equal parity never write the same particle and the force kernel runs
+even units in parallel, then odd ones, race-free and with a summation order that does not depend
+on the number of threads.
 
 The grid covers the box plus a margin; particles outside it are clamped into the edge cells,
 which is safe because clamping never increases the index distance between two particles.
@@ -99,7 +105,9 @@ def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, count
     """Particles j of set s with |x_i - x_j| < r_i + r_j + skin, scanning the 27 cells around i.
 
     ``fill`` False: ``counts[i]`` = how many. ``fill`` True: write them into CSR ``nb`` from
-    ``offsets[i]`` (same scan order). ``same``: set s is the set of i itself (skip j == i).
+    ``offsets[i]`` (same scan order). ``same``: set s is the cell-sorted set of i itself, and
+    only j > i is listed (half list); in sorted order every j of a lower cell is < i, so
+    starting each cell's range at i + 1 is the whole test.
     """
     n = x.shape[0]
     for i in prange(n):
@@ -110,9 +118,10 @@ def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, count
             for cy in range(max(iy - 1, 0), min(iy + 2, nc[1])):
                 for cx in range(max(ix - 1, 0), min(ix + 2, nc[0])):
                     cell = (cz * nc[1] + cy) * nc[0] + cx
-                    for j in range(start_s[cell], start_s[cell + 1]):
-                        if same and j == i:
-                            continue
+                    j0 = start_s[cell]
+                    if same and j0 <= i:
+                        j0 = i + 1
+                    for j in range(j0, start_s[cell + 1]):
                         dx = x[i, 0] - xs[j, 0]
                         dy = x[i, 1] - xs[j, 1]
                         dz = x[i, 2] - xs[j, 2]
@@ -126,7 +135,8 @@ def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, count
 
 
 def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool):
-    """CSR neighbour list (offsets int64 (n+1,), nb int32) of x against the binned set xs."""
+    """CSR neighbour list (offsets int64 (n+1,), nb int32) of x against the binned set xs
+    (``same``: x is xs itself, sorted by cell; half list, pairs i < j only)."""
     n = x.shape[0]
     counts = np.empty(n, INDEX)
     offsets = np.zeros(n + 1, INDEX)
@@ -140,30 +150,62 @@ def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool):
     return offsets, nb
 
 
+@njit(cache=True)
+def layer_units(start, nc, n_units):
+    """Split the cell-sorted particles into at most ``n_units`` units of whole z-layers.
+
+    ``start`` is the cell range array of :func:`counting_sort`. Returns the particle index
+    bounds (m + 1,) of m units, each holding >= 1 layer (so that a half-list pair never skips
+    a unit), with about equal numbers of particles. The split depends only on the particles,
+    never on the thread count.
+    """
+    nz = nc[2]
+    nxy = nc[0] * nc[1]
+    m = min(n_units, nz)
+    n = start[-1]
+    bounds = np.empty(m + 1, INDEX)
+    bounds[0] = 0
+    layer = 0  # first layer of the next unit
+    for u in range(1, m):
+        target = (n * u) // m
+        lay = layer + 1  # >= 1 layer per unit
+        while lay < nz - (m - u) and start[lay * nxy] < target:
+            lay += 1
+        layer = lay
+        bounds[u] = start[layer * nxy]
+    bounds[m] = n
+    return bounds
+
+
 @njit(parallel=True, cache=True)
-def remap_history(order, new_off, new_nb, old_off, old_nb, old_hist, map_j, new_hist):
+def remap_history(order, new_off, new_nb, old_off, old_nb, old_hist, half, new_hist):
     """Carry the tangential springs over a rebuild.
 
-    New particle i was old particle ``order[i]``; a new neighbour j is old ``order[j]`` when
-    ``map_j`` (free-free list) and unchanged otherwise (frozen list). Springs of pairs absent
-    from the old list start at zero.
+    New particle i was old particle ``order[i]``. ``half`` (free-free half list): new pair
+    (i, j), i < j, was stored under old min(order[i], order[j]), as seen from that particle:
+    the spring is copied, negated when the pair's order flipped. Otherwise (frozen list) j is
+    unchanged. Springs of pairs absent from the old list start at zero.
     """
     n = new_off.shape[0] - 1
     for i in prange(n):
-        oi = order[i]
-        o0 = old_off[oi]
-        o1 = old_off[oi + 1]
         for k in range(new_off[i], new_off[i + 1]):
             j = new_nb[k]
-            oj = order[j] if map_j else j
+            a = order[i]
+            b = j
+            sign = 1.0
+            if half:
+                b = order[j]
+                if b < a:
+                    a, b = b, a
+                    sign = -1.0
             new_hist[k, 0] = 0.0
             new_hist[k, 1] = 0.0
             new_hist[k, 2] = 0.0
-            for kk in range(o0, o1):
-                if old_nb[kk] == oj:
-                    new_hist[k, 0] = old_hist[kk, 0]
-                    new_hist[k, 1] = old_hist[kk, 1]
-                    new_hist[k, 2] = old_hist[kk, 2]
+            for kk in range(old_off[a], old_off[a + 1]):
+                if old_nb[kk] == b:
+                    new_hist[k, 0] = sign * old_hist[kk, 0]
+                    new_hist[k, 1] = sign * old_hist[kk, 1]
+                    new_hist[k, 2] = sign * old_hist[kk, 2]
                     break
 
 

@@ -33,14 +33,12 @@ def count_inside(n, exit_step):
 
 @njit(cache=True)
 def hertz_potential(n, x, rad, xw, radw, offf, nbf, offw, nbw, ystar_ff, ystar_fw):
-    """Elastic energy [J] stored in all Hertz contacts: sum of (8/15) E* sqrt(R*) delta^2.5,
-    each free-free pair counted once, plus free-frozen pairs."""
+    """Elastic energy [J] stored in all Hertz contacts: sum of (8/15) E* sqrt(R*) delta^2.5 over
+    the free-free half list (each pair once) and the free-frozen list."""
     e = 0.0
     for i in range(n):
         for k in range(offf[i], offf[i + 1]):
-            j = nbf[k]
-            if j <= i:
-                continue
+            j = nbf[k]  # half list: each pair once
             r = math.sqrt((x[i, 0] - x[j, 0]) ** 2 + (x[i, 1] - x[j, 1]) ** 2 + (x[i, 2] - x[j, 2]) ** 2)
             d = rad[i] + rad[j] - r
             if d > 0:
@@ -57,7 +55,8 @@ def hertz_potential(n, x, rad, xw, radw, offf, nbf, offw, nbw, ystar_ff, ystar_f
 
 
 def contact_table(n, pid, pidw, offf, nbf, offw, nbw, recf, recw):
-    """Each contact once (free-free pairs where pid_i < pid_j, and all free-frozen pairs).
+    """Each contact once (free-free pairs from the half list as i_id < j_id, and all free-frozen
+    pairs, i_id the free particle).
 
     Returns dict of arrays: i_id, j_id, overlap [m], normal_force [N] (signed, + = repulsive,
     cohesion included), total_force [N] (|F_n + F_t|), j_frozen (bool).
@@ -65,11 +64,12 @@ def contact_table(n, pid, pidw, offf, nbf, offw, nbw, recf, recw):
     owner_f = np.repeat(np.arange(n), np.diff(offf[: n + 1]))
     owner_w = np.repeat(np.arange(n), np.diff(offw[: n + 1]))
     jf = nbf.astype(np.int64)
-    sel_f = (recf[:, 0] > 0) & (pid[owner_f] < pid[jf])
+    sel_f = recf[:, 0] > 0
+    pa, pb = pid[owner_f[sel_f]], pid[jf[sel_f]]
     sel_w = recw[:, 0] > 0
     return {
-        "i_id": np.concatenate([pid[owner_f[sel_f]], pid[owner_w[sel_w]]]),
-        "j_id": np.concatenate([pid[jf[sel_f]], pidw[nbw[sel_w]]]),
+        "i_id": np.concatenate([np.minimum(pa, pb), pid[owner_w[sel_w]]]),
+        "j_id": np.concatenate([np.maximum(pa, pb), pidw[nbw[sel_w]]]),
         "overlap": np.concatenate([recf[sel_f, 0], recw[sel_w, 0]]),
         "normal_force": np.concatenate([recf[sel_f, 1], recw[sel_w, 1]]),
         "total_force": np.concatenate([recf[sel_f, 2], recw[sel_w, 2]]),

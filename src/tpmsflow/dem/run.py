@@ -6,11 +6,11 @@ import numba
 import numpy as np
 
 from .constants import (DEFAULT_MAX_OVERLAP, DEFAULT_SKIN_OVER_D, FACES, FLOAT, FREE, FROZEN,
-                        INDEX, N_CHUNKS, NBR, NO_EXIT, STATUS_DONE, STATUS_REBUILD,
+                        INDEX, N_CHUNKS, N_UNITS, NBR, NO_EXIT, STATUS_DONE, STATUS_REBUILD,
                         STATUS_STEP_GUARD)
 from .contact import P_YSTAR, Material, pair_coefficients
 from .integrate import advance, compute_forces, final_integrate, initial_integrate
-from .neighbors import Grid, build_list, cell_of, counting_sort, remap_history
+from .neighbors import Grid, build_list, cell_of, counting_sort, layer_units, remap_history
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
 from .state import State
 
@@ -31,9 +31,10 @@ class StabilityError(RuntimeError):
 
 
 #: version of the checkpoint layout; bump whenever the arrays saved by ``Simulation.save`` change
-CHECKPOINT_LAYOUT = 1
+#: (2: free-free half list + force units)
+CHECKPOINT_LAYOUT = 2
 _CKPT_ARRAYS = ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face", "f", "t",
-                "ovl", "x0", "offf", "nbf", "histf", "offw", "nbw", "histw", "_recf", "_recw",
+                "ovl", "x0", "offf", "nbf", "histf", "offw", "nbw", "histw", "units", "_recf", "_recw",
                 "xw", "radw", "pidw", "_startw", "lo", "hi", "g", "pff", "pfw")
 _CKPT_SCALARS = ("step", "rebuilds", "particle_steps", "n_initial_free", "dt", "skin",
                  "max_overlap_limit", "remove_outside")
@@ -132,6 +133,7 @@ class Simulation:
         cw = np.empty(self.xw.shape[0], INDEX)
         cell_of(self.xw, self.grid.lo, self.grid.h, self.grid.nc, cw)
         orderw, self._startw = counting_sort(cw, np.ones(cw.size, np.bool_), self._ncell)
+        self._unitsw = layer_units(self._startw, self.grid.nc, N_UNITS)
         self.xw = np.ascontiguousarray(self.xw[orderw])
         self.radw = np.ascontiguousarray(self.radw[orderw])
         self.pidw = np.ascontiguousarray(self.pidw[orderw])
@@ -214,6 +216,7 @@ class Simulation:
         offf, nbf = build_list(self.x, self.radius, self.x, self.radius, start, g, self.skin, True)
         offw, nbw = build_list(self.x, self.radius, self.xw, self.radw, self._startw, g,
                                self.skin, False)
+        self.units = layer_units(start, g.nc, N_UNITS)
         histf = np.empty((nbf.size, 3), FLOAT)
         histw = np.empty((nbw.size, 3), FLOAT)
         remap_history(order, offf, nbf, self.offf, self.nbf, self.histf, True, histf)
@@ -231,7 +234,7 @@ class Simulation:
                 self._recw = np.zeros((self.nbw.size, 3), FLOAT)
         compute_forces(self.n_free, self.x, self.v, self.w, self.radius, self.mass, self.f,
                        self.t, self.ovl, self.xw, self.radw, self.offf, self.nbf, self.histf,
-                       self.offw, self.nbw, self.histw, self.pff, self.pfw, self.g[0],
+                       self.offw, self.nbw, self.histw, self.units, self.pff, self.pfw, self.g[0],
                        self.g[1], self.g[2], self.dt, record,
                        self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC)
 
@@ -265,7 +268,7 @@ class Simulation:
         if self.frozen_pairs:
             compute_forces(nw, a["x"], a["v"], a["w"], self.radw, a["mass"], a["f"], a["t"],
                            a["ovl"], self.xw, self.radw, a["off"], a["nb"], a["h"], a["off0"],
-                           a["nb0"], a["h0"], self.pff, self.pff, 0.0, 0.0, 0.0, self.dt, False,
+                           a["nb0"], a["h0"], self._unitsw, self.pff, self.pff, 0.0, 0.0, 0.0, self.dt, False,
                            _EMPTY_REC, _EMPTY_REC)
             a["f"][:] = 0.0  # frozen: forces discarded
             a["t"][:] = 0.0
@@ -303,7 +306,7 @@ class Simulation:
                                 self.t, self.ovl, self.radius, self.mass, self.x0, self.lo,
                                 self.hi, self.exit_step, self.exit_face, self._chunk_max,
                                 self.xw, self.radw, self.offf, self.nbf, self.histf, self.offw,
-                                self.nbw, self.histw, self.pff, self.pfw, self.g[0], self.g[1],
+                                self.nbw, self.histw, self.units, self.pff, self.pfw, self.g[0], self.g[1],
                                 self.g[2], self.dt, guard2, guard2, _EMPTY_REC, _EMPTY_REC)
             self.step += s
             done += s
