@@ -17,6 +17,7 @@ which is safe because clamping never increases the index distance between two pa
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -147,7 +148,38 @@ def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool):
     nb = np.empty(offsets[-1], NBR)
     scan_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, True,
                    counts, offsets, nb)
+    sort_rows_by_gap(x, rad, xs, rads, offsets, nb)
     return offsets, nb
+
+
+@njit(parallel=True, cache=True)
+def sort_rows_by_gap(x, rad, xs, rads, offsets, nb):
+    """Order each row's entries by surface gap |x_i - x_j| - r_i - r_j (closest first).
+
+    The force kernel's ``if in contact`` branch then sees, per particle, the contacts first and
+    the open entries after (a pattern that persists between rebuilds), instead of an order the
+    branch predictor cannot learn.
+    """
+    n = x.shape[0]
+    for i in prange(n):
+        k0 = offsets[i]
+        k1 = offsets[i + 1]
+        for k in range(k0 + 1, k1):
+            j = nb[k]
+            g = _gap(x, rad, xs, rads, i, j)
+            m = k - 1
+            while m >= k0 and _gap(x, rad, xs, rads, i, nb[m]) > g:
+                nb[m + 1] = nb[m]
+                m -= 1
+            nb[m + 1] = j
+
+
+@njit(inline="always")
+def _gap(x, rad, xs, rads, i, j):
+    dx = x[i, 0] - xs[j, 0]
+    dy = x[i, 1] - xs[j, 1]
+    dz = x[i, 2] - xs[j, 2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz) - rad[i] - rads[j]
 
 
 @njit(cache=True)
