@@ -156,6 +156,9 @@ def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool):
 def sort_rows_by_gap(x, rad, xs, rads, offsets, nb):
     """Order each row's entries by surface gap |x_i - x_j| - r_i - r_j (closest first).
 
+    Measured (dense settled 50k bed, k_c = 0, 1 thread): 8.3e6 -> 9.2e6 particle-steps/s; the
+    rebuild costs 39 -> 45 ms (4 % of the run).
+
     The force kernel's ``if in contact`` branch then sees, per particle, the contacts first and
     the open entries after (a pattern that persists between rebuilds), instead of an order the
     branch predictor cannot learn.
