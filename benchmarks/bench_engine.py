@@ -10,6 +10,7 @@ and peak RSS.
 
     python benchmarks/bench_engine.py                # full table (~15 min on 2 cores)
     python benchmarks/bench_engine.py --n 10000 --repeats 3
+    python benchmarks/bench_engine.py --n 10000 50000 200000 1000000 --kc 35000   # flat cost, memory
 """
 
 from __future__ import annotations
@@ -35,8 +36,14 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def engine_bytes(sim) -> int:
+    """Bytes held by the engine's arrays (state, lists, springs, scratch; frozen included)."""
+    return sum(a.nbytes for a in vars(sim).values() if isinstance(a, np.ndarray))
+
+
 def bench_case(n, kc, threads, settle, steps, repeats):
     state, lo, hi = random_pack_in_box(n)
+    rss0 = peak_rss_mb()
     sim = Simulation(state, lo, hi, Material(cohesion=kc), dt=1e-6, n_threads=max(threads))
     sim.run(settle)
     rates = {t: [] for t in threads}
@@ -57,7 +64,8 @@ def bench_case(n, kc, threads, settle, steps, repeats):
         "n": sim.n_free, "kc": kc, "rates": {t: float(np.median(v)) for t, v in rates.items()},
         "cpu_rates": {t: float(np.median(v)) for t, v in cpu_rates.items()},
         "contacts": float(np.mean(contacts)), "rebuilds": float(np.mean(rebuilds)),
-        "rss_mb": peak_rss_mb(),
+        "rss_mb": peak_rss_mb(), "rss_before_mb": rss0,
+        "bytes_per_particle": engine_bytes(sim) / (sim.n_free + sim.xw.shape[0]),
     }
 
 
@@ -77,8 +85,9 @@ def main(argv=None):
           f"numba {numba.__version__}, {numba.config.NUMBA_NUM_THREADS} threads available")
     print("| N | k_c [kJ/m3] | " + " | ".join(f"{t} thr [p-steps/s]" for t in args.threads)
           + " | speed-up | " + " | ".join(f"{t} thr per CPU-s" for t in args.threads)
-          + " | contacts/particle | rebuilds/1000 steps | peak RSS [MB] |")
-    print("|---" * (6 + 2 * len(args.threads)) + "|")
+          + " | contacts/particle | rebuilds/1000 steps | peak RSS [MB] | RSS before the engine [MB] "
+          "| engine arrays [B/particle] |")
+    print("|---" * (8 + 2 * len(args.threads)) + "|")
     for n in args.n:
         for kc in args.kc:
             r = bench_case(n, kc, args.threads, args.settle, args.steps, args.repeats)
@@ -87,7 +96,8 @@ def main(argv=None):
             cpu = [r["cpu_rates"][t] for t in args.threads]
             print(f"| {r['n']} | {kc / 1e3:g} | " + " | ".join(f"{x:.3e}" for x in rates)
                   + f" | {sp:.2f} | " + " | ".join(f"{x:.3e}" for x in cpu)
-                  + f" | {r['contacts']:.2f} | {r['rebuilds']:.1f} | {r['rss_mb']:.0f} |",
+                  + f" | {r['contacts']:.2f} | {r['rebuilds']:.1f} | {r['rss_mb']:.0f} "
+                  f"| {r['rss_before_mb']:.0f} | {r['bytes_per_particle']:.0f} |",
                   flush=True)
 
 

@@ -187,7 +187,7 @@ def test_killed_discharge_leaves_nothing_complete(tmp_path):
     cfg = yaml.safe_load(TEST_CONFIG.read_text())
     cfg["geometries"] = ["schwarz_p"]
     cfg["k_c"] = [0]
-    cfg["run"].update(duration=3.0, progress_interval=0.5)
+    cfg["run"].update(duration=3.0, progress_interval=0.1)  # killed after 0.2 t*, well before the end
     long_cfg = tmp_path / "long.yaml"
     long_cfg.write_text(yaml.safe_dump(cfg))
     wd = tmp_path / "wd"
