@@ -23,7 +23,7 @@ from .contact import P_GN, P_GSTAR, P_GT, P_KC, P_MU, P_YSTAR, pair_force
 
 
 @njit(parallel=True, cache=True)
-def _init_forces(n, mass, f, t, ovl, gx, gy, gz):
+def _init_forces(n, mass, f, t, ovl, gx, gy, gz, track):
     for i in prange(n):
         f[i, 0] = mass[i] * gx
         f[i, 1] = mass[i] * gy
@@ -31,13 +31,14 @@ def _init_forces(n, mass, f, t, ovl, gx, gy, gz):
         t[i, 0] = 0.0
         t[i, 1] = 0.0
         t[i, 2] = 0.0
-        ovl[i] = 0.0
+        if track:
+            ovl[i] = 0.0
 
 
 @njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
 def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl,
                  xw, radw, offf, nbf, histf, offw, nbw, histw,
-                 pff, pfw, dt, record, recf, recw):
+                 pff, pfw, dt, record, track, recf, recw):
     """Contacts of the units of one parity (``phase``): units 2u + phase run in parallel.
 
     Measured on the dense settled 50k bed (k_c = 0, 1 thread, this kernel alone, quiet VM):
@@ -70,7 +71,7 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl,
             tx = 0.0
             ty = 0.0
             tz = 0.0
-            omax = ovl[i]
+            omax = ovl[i] if track else 0.0
             # free-free half list: each pair once, the force added to i and subtracted from j
             for k0 in range(offf[i], offf[i + 1]):
                 k = np.uint64(k0)
@@ -114,11 +115,12 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl,
                 t[j, 0] -= cj * ctx
                 t[j, 1] -= cj * cty
                 t[j, 2] -= cj * ctz
-                o = delta / cut
-                if o > omax:
-                    omax = o
-                if o > ovl[j]:
-                    ovl[j] = o
+                if track:
+                    o = delta / cut
+                    if o > omax:
+                        omax = o
+                    if o > ovl[j]:
+                        ovl[j] = o
                 if record:
                     recf[k, 0] = delta
                     recf[k, 1] = fn
@@ -154,9 +156,10 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl,
                 tx -= ci * ctx
                 ty -= ci * cty
                 tz -= ci * ctz
-                o = delta / cut
-                if o > omax:
-                    omax = o
+                if track:
+                    o = delta / cut
+                    if o > omax:
+                        omax = o
                 if record:
                     recw[k, 0] = delta
                     recw[k, 1] = fn
@@ -167,15 +170,19 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl,
             t[i, 0] += tx
             t[i, 1] += ty
             t[i, 2] += tz
-            ovl[i] = omax
+            if track:
+                ovl[i] = omax
 
 
 @njit(cache=True)
 def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
                    xw, radw,
                    offf, nbf, histf, offw, nbw, histw, units,
-                   pff, pfw, gx, gy, gz, dt, record, recf, recw):
-    """Forces f [N] and torques t [N m] on the n free particles; ``ovl[i] = max delta/(r_i+r_j)``.
+                   pff, pfw, gx, gy, gz, dt, record, track, recf, recw):
+    """Forces f [N] and torques t [N m] on the n free particles; with ``track``,
+    ``ovl[i] = max delta/(r_i+r_j)`` over i's contacts (what the overlap guard reads; the time
+    loop skips it between guard checks: measured +10 %, 9.2e6 -> 1.0e7 particle-steps/s on the
+    dense 50k bed, 1 thread).
 
     Free-free pairs come from the half list (each evaluated once; the force on j is the exact
     negative of the force on i, so Newton's third law holds bitwise); ``units`` (see
@@ -188,10 +195,10 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     phases replaced a full list evaluated from both sides: forces 222 -> 134 ns per
     particle-step, whole run 4.12e6 -> 6.62e6 particle-steps/s (1 thread), 7.94e6 -> 1.24e7 (2).
     """
-    _init_forces(n, mass, f, t, ovl, gx, gy, gz)
+    _init_forces(n, mass, f, t, ovl, gx, gy, gz, track)
     for phase in range(2):
         _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, histf,
-                     offw, nbw, histw, pff, pfw, dt, record, recf, recw)
+                     offw, nbw, histw, pff, pfw, dt, record, track, recf, recw)
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
@@ -296,7 +303,8 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, x0, lo, hi, exit_st
         if dmax > rebuild_d2:
             return s + 1, STATUS_REBUILD
         compute_forces(n, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, histf,
-                       offw, nbw, histw, units, pff, pfw, gx, gy, gz, dt, False, recf, recw)
+                       offw, nbw, histw, units, pff, pfw, gx, gy, gz, dt, False, False,
+                       recf, recw)
     if nsteps > 0:
         final_integrate(n, v, w, f, t, rad, mass, dt)  # the last step's final half kick
     return nsteps, STATUS_DONE

@@ -235,7 +235,7 @@ class Simulation:
         compute_forces(self.n_free, self.x, self.v, self.w, self.radius, self.mass, self.f,
                        self.t, self.ovl, self.xw, self.radw, self.offf, self.nbf, self.histf,
                        self.offw, self.nbw, self.histw, self.units, self.pff, self.pfw, self.g[0],
-                       self.g[1], self.g[2], self.dt, record,
+                       self.g[1], self.g[2], self.dt, record, True,
                        self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC)
 
     def _finish_step(self, status, record=False):
@@ -245,6 +245,9 @@ class Simulation:
         if status == STATUS_REBUILD:
             self._rebuild()
         self._forces(record)
+        if status == STATUS_REBUILD:
+            # the time loop does not track overlaps (see compute_forces): check the fresh ones
+            self._guard()
         final_integrate(self.n_free, self.v, self.w, self.f, self.t, self.radius, self.mass,
                         self.dt)
 
@@ -268,7 +271,7 @@ class Simulation:
         if self.frozen_pairs:
             compute_forces(nw, a["x"], a["v"], a["w"], self.radw, a["mass"], a["f"], a["t"],
                            a["ovl"], self.xw, self.radw, a["off"], a["nb"], a["h"], a["off0"],
-                           a["nb0"], a["h0"], self._unitsw, self.pff, self.pff, 0.0, 0.0, 0.0, self.dt, False,
+                           a["nb0"], a["h0"], self._unitsw, self.pff, self.pff, 0.0, 0.0, 0.0, self.dt, False, True,
                            _EMPTY_REC, _EMPTY_REC)
             a["f"][:] = 0.0  # frozen: forces discarded
             a["t"][:] = 0.0
