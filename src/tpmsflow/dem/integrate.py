@@ -83,11 +83,11 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl,
                 rj = rad[j]
                 cut = ri + rj
                 if r2 >= cut * cut:
-                    # contact open: spring zeroed (written only when needed, saves stores)
-                    if histf[k, 0] != 0.0 or histf[k, 1] != 0.0 or histf[k, 2] != 0.0:
-                        histf[k, 0] = 0.0
-                        histf[k, 1] = 0.0
-                        histf[k, 2] = 0.0
+                    # contact open: spring zeroed (unconditional stores measured as fast as
+                    # testing first, within noise)
+                    histf[k, 0] = 0.0
+                    histf[k, 1] = 0.0
+                    histf[k, 2] = 0.0
                     if record:
                         recf[k, 0] = 0.0
                         recf[k, 1] = 0.0
