@@ -91,8 +91,9 @@ def pair_force(dx, dy, dz, r2, ri, rj, ms,
 
     ``d = x_i - x_j`` [m] with ``r2 = |d|^2`` [m2] and ``r2 < (ri + rj)^2`` (caller checks);
     ``ms`` effective mass [kg]; ``vr = v_i - v_j`` [m s-1]; ``w_i``, ``w_j`` [rad s-1].
-    Every expression is written symmetric in (i, j) so that the force evaluated from j's side
-    (full neighbour list) is the exact negative: Newton's third law holds bitwise.
+    Each pair is evaluated once (half list); the caller adds the force to i and subtracts the
+    same value from j, so Newton's third law holds bitwise. The expressions are also written
+    symmetric in (i, j): evaluated from j's side, the force would be the exact negative.
 
     ``cn``, ``ct``: damping prefactors of :func:`pair_coefficients`.
 

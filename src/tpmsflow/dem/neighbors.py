@@ -103,7 +103,8 @@ def _cell_xyz(xi, lo, h, nc):
 
 @njit(parallel=True, cache=True)
 def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, counts, offsets, nb):
-    """Particles j of set s with |x_i - x_j| < r_i + r_j + skin, scanning the 27 cells around i.
+    """Particles j of set s with |x_i - x_j| < r_i + r_j + skin, scanning the 27 cells around i
+    (as 9 rows of 3 consecutive cells).
 
     ``fill`` False: ``counts[i]`` = how many. ``fill`` True: write them into CSR ``nb`` from
     ``offsets[i]`` (same scan order). ``same``: set s is the cell-sorted set of i itself, and
@@ -115,22 +116,27 @@ def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, count
         ix, iy, iz = _cell_xyz(x[i], lo, h, nc)
         k = offsets[i] if fill else 0
         c = 0
+        x0 = max(ix - 1, 0)
+        x1 = min(ix + 2, nc[0])
         for cz in range(max(iz - 1, 0), min(iz + 2, nc[2])):
             for cy in range(max(iy - 1, 0), min(iy + 2, nc[1])):
-                for cx in range(max(ix - 1, 0), min(ix + 2, nc[0])):
-                    cell = (cz * nc[1] + cy) * nc[0] + cx
-                    j0 = start_s[cell]
-                    if same and j0 <= i:
-                        j0 = i + 1
-                    for j in range(j0, start_s[cell + 1]):
-                        dx = x[i, 0] - xs[j, 0]
-                        dy = x[i, 1] - xs[j, 1]
-                        dz = x[i, 2] - xs[j, 2]
-                        cut = rad[i] + rads[j] + skin
-                        if dx * dx + dy * dy + dz * dz < cut * cut:
-                            if fill:
-                                nb[k + c] = j
-                            c += 1
+                # the three cells cx - 1 .. cx + 1 of a row are consecutive in the cell order,
+                # so their particles are one range of the sorted set: 9 ranges, not 27 cells
+                # (measured on the L = 40 d discharge cell at t* = 0.16, 1 thread, beside two
+                # other jobs: free-free list build 34 -> 19 ms, free-frozen 11 -> 6 ms)
+                row = (cz * nc[1] + cy) * nc[0]
+                j0 = start_s[row + x0]
+                if same and j0 <= i:
+                    j0 = i + 1
+                for j in range(j0, start_s[row + x1]):
+                    dx = x[i, 0] - xs[j, 0]
+                    dy = x[i, 1] - xs[j, 1]
+                    dz = x[i, 2] - xs[j, 2]
+                    cut = rad[i] + rads[j] + skin
+                    if dx * dx + dy * dy + dz * dz < cut * cut:
+                        if fill:
+                            nb[k + c] = j
+                        c += 1
         if not fill:
             counts[i] = c
 
@@ -156,33 +162,32 @@ def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool):
 def sort_rows_by_gap(x, rad, xs, rads, offsets, nb):
     """Order each row's entries by surface gap |x_i - x_j| - r_i - r_j (closest first).
 
-    Measured (dense settled 50k bed, k_c = 0, 1 thread): 8.3e6 -> 9.2e6 particle-steps/s; the
-    rebuild costs 39 -> 45 ms (4 % of the run).
-
-    The force kernel's ``if in contact`` branch then sees, per particle, the contacts first and
+    Measured (dense settled 50k bed, k_c = 0, 1 thread): 8.3e6 -> 9.2e6 particle-steps/s. The
+    force kernel's ``if in contact`` branch then sees, per particle, the contacts first and
     the open entries after (a pattern that persists between rebuilds), instead of an order the
-    branch predictor cannot learn.
+    branch predictor cannot learn. Insertion sort on keys computed once per entry.
     """
     n = x.shape[0]
+    key = np.empty(nb.shape[0])
     for i in prange(n):
         k0 = offsets[i]
         k1 = offsets[i + 1]
+        for k in range(k0, k1):
+            j = nb[k]
+            dx = x[i, 0] - xs[j, 0]
+            dy = x[i, 1] - xs[j, 1]
+            dz = x[i, 2] - xs[j, 2]
+            key[k] = math.sqrt(dx * dx + dy * dy + dz * dz) - rad[i] - rads[j]
         for k in range(k0 + 1, k1):
             j = nb[k]
-            g = _gap(x, rad, xs, rads, i, j)
+            g = key[k]
             m = k - 1
-            while m >= k0 and _gap(x, rad, xs, rads, i, nb[m]) > g:
+            while m >= k0 and key[m] > g:
                 nb[m + 1] = nb[m]
+                key[m + 1] = key[m]
                 m -= 1
             nb[m + 1] = j
-
-
-@njit(inline="always")
-def _gap(x, rad, xs, rads, i, j):
-    dx = x[i, 0] - xs[j, 0]
-    dy = x[i, 1] - xs[j, 1]
-    dz = x[i, 2] - xs[j, 2]
-    return math.sqrt(dx * dx + dy * dy + dz * dz) - rad[i] - rads[j]
+            key[m + 1] = g
 
 
 @njit(cache=True)
