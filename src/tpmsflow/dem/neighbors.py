@@ -102,12 +102,15 @@ def _cell_xyz(xi, lo, h, nc):
 
 
 @njit(parallel=True, cache=True)
-def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, counts, offsets, nb):
+def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, counts, offsets, nb,
+                   capped):
     """Particles j of set s with |x_i - x_j| < r_i + r_j + skin, scanning the 27 cells around i
     (as 9 rows of 3 consecutive cells).
 
     ``fill`` False: ``counts[i]`` = how many. ``fill`` True: write them into CSR ``nb`` from
-    ``offsets[i]`` (same scan order). ``same``: set s is the cell-sorted set of i itself, and
+    ``offsets[i]`` (same scan order). ``capped`` (n, cap) not empty: one pass, the first ``cap``
+    of row i into ``capped[i]`` and ``counts[i]`` = how many in all (the caller falls back to
+    count + fill when a row overflows). ``same``: set s is the cell-sorted set of i itself, and
     only j > i is listed (half list); in sorted order every j of a lower cell is < i, so
     starting each cell's range at i + 1 is the whole test.
     """
@@ -116,6 +119,7 @@ def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, count
         ix, iy, iz = _cell_xyz(x[i], lo, h, nc)
         k = offsets[i] if fill else 0
         c = 0
+        cap = capped.shape[1]
         x0 = max(ix - 1, 0)
         x1 = min(ix + 2, nc[0])
         for cz in range(max(iz - 1, 0), min(iz + 2, nc[2])):
@@ -136,26 +140,52 @@ def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, count
                     if dx * dx + dy * dy + dz * dz < cut * cut:
                         if fill:
                             nb[k + c] = j
+                        elif c < cap:
+                            capped[i, c] = j
                         c += 1
         if not fill:
             counts[i] = c
 
 
-def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool):
+_NO_CAP = np.zeros((0, 0), NBR)
+
+
+def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool, cap: int = 0):
     """CSR neighbour list (offsets int64 (n+1,), nb int32) of x against the binned set xs
-    (``same``: x is xs itself, sorted by cell; half list, pairs i < j only)."""
+    (``same``: x is xs itself, sorted by cell; half list, pairs i < j only).
+
+    ``cap`` > 0 (a bound on the row length, e.g. the last build's longest row plus a margin):
+    one scan into an (n, cap) buffer, then compaction; rows longer than ``cap`` make it fall
+    back to a counting scan and a filling scan. Measured on the L = 40 d discharge cell
+    (30 528 free particles, 1 thread, beside one other job): free-free build 13.5 -> 8.3 ms,
+    free-frozen 3.9 -> 2.4 ms.
+    """
     n = x.shape[0]
     counts = np.empty(n, INDEX)
     offsets = np.zeros(n + 1, INDEX)
     nb = np.empty(0, NBR)
+    capped = np.empty((n, cap), NBR) if cap > 0 else _NO_CAP
     scan_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, False,
-                   counts, offsets, nb)
+                   counts, offsets, nb, capped)
     np.cumsum(counts, out=offsets[1:])
     nb = np.empty(offsets[-1], NBR)
-    scan_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, True,
-                   counts, offsets, nb)
+    if cap > 0 and (n == 0 or counts.max() <= cap):
+        compact_rows(capped, offsets, nb)
+    else:
+        scan_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, True,
+                       counts, offsets, nb, _NO_CAP)
     sort_rows_by_gap(x, rad, xs, rads, offsets, nb)
     return offsets, nb
+
+
+@njit(parallel=True, cache=True)
+def compact_rows(capped, offsets, nb):
+    """Rows of the (n, cap) scan buffer into the CSR array ``nb``."""
+    n = offsets.shape[0] - 1
+    for i in prange(n):
+        k0 = offsets[i]
+        for c in range(offsets[i + 1] - k0):
+            nb[k0 + c] = capped[i, c]
 
 
 @njit(parallel=True, cache=True)

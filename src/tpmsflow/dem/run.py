@@ -40,6 +40,13 @@ _CKPT_SCALARS = ("step", "rebuilds", "particle_steps", "n_initial_free", "dt", "
                  "max_overlap_limit", "remove_outside")
 
 
+def _row_cap(off):
+    """A bound on the next build's row length from the last one (0: none yet, count first)."""
+    if off.size < 2 or off[-1] == 0:
+        return 0
+    return int(1.5 * np.diff(off).max()) + 4
+
+
 class CheckpointError(ValueError):
     """A checkpoint that cannot be resumed: corrupted, foreign layout, or another scene."""
 
@@ -213,9 +220,11 @@ class Simulation:
                      "t", "ovl"):
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
         g = self.grid
-        offf, nbf = build_list(self.x, self.radius, self.x, self.radius, start, g, self.skin, True)
+        # one-scan builds bounded by the last build's longest rows (+ 50 %, + 4)
+        offf, nbf = build_list(self.x, self.radius, self.x, self.radius, start, g, self.skin, True,
+                               _row_cap(self.offf))
         offw, nbw = build_list(self.x, self.radius, self.xw, self.radw, self._startw, g,
-                               self.skin, False)
+                               self.skin, False, _row_cap(self.offw))
         self.units = layer_units(start, g.nc, N_UNITS)
         histf = np.empty((nbf.size, 3), FLOAT)
         histw = np.empty((nbw.size, 3), FLOAT)

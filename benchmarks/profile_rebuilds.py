@@ -1,0 +1,57 @@
+"""How much of a discharge run the neighbour rebuilds take (issue 5): wall time of the run, the
+number of rebuilds and the time spent in ``Simulation._rebuild``.
+
+    python benchmarks/profile_rebuilds.py --cell results/cells/schwarz_p_L40_seed1_level_set.nc --t-star 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import xarray as xr
+
+from tpmsflow import params
+from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--cell", required=True, help="carved cell NetCDF (tpmsflow.tpms.carve)")
+    ap.add_argument("--t-star", type=float, default=1.0, help="run length [t*]")
+    ap.add_argument("--kc", type=float, default=0.0, help="[J m-3]")
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args(argv)
+    with xr.open_dataset(args.cell) as cell:
+        cell = cell.load()
+    L = float(cell.attrs["L"])
+    a = L / 2
+    kind = np.where(cell["kind"].values == 1, FROZEN, FREE)
+    steps = int(round(args.t_star * params.time_scale(L) / params.DT))
+    st = make_state(cell["position"].values, cell["radius"].values, kind=kind)
+    sim = Simulation(st, (-a,) * 3, (a,) * 3, Material(cohesion=args.kc), dt=params.DT,
+                     n_threads=args.threads)
+    sim.run(10)  # compiled, first lists built
+    spent = [0.0]
+    rebuild = sim._rebuild
+
+    def timed():
+        t0 = time.perf_counter()
+        rebuild()
+        spent[0] += time.perf_counter() - t0
+
+    sim._rebuild = timed  # this instance only
+    r0 = sim.rebuilds
+    t0 = time.perf_counter()
+    sim.run(steps - 10, every=1000, callback=lambda s: None)
+    wall = time.perf_counter() - t0
+    nreb = sim.rebuilds - r0
+    print(f"{args.cell}, k_c = {args.kc:g} J m-3, t* = {args.t_star} ({steps} steps), "
+          f"{args.threads} thread(s): wall {wall:.1f} s, {nreb} rebuilds (every "
+          f"{steps / max(nreb, 1):.0f} steps), {spent[0]:.1f} s in rebuilds ({spent[0] / wall:.0%}), "
+          f"{sim.particle_steps / wall:.3e} particle-steps/s, {sim.n_free} free particles left")
+
+
+if __name__ == "__main__":
+    main()
