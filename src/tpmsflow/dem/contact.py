@@ -83,6 +83,9 @@ def pair_coefficients(mi: Material, mj: Material) -> np.ndarray:
     return row
 
 
+# Numba's on-disk cache of the kernels in integrate.py, which inline this function, is keyed on
+# integrate.py alone: after editing pair_force, touch integrate.py (or delete __pycache__),
+# or stale compiled kernels run.
 @njit(inline="always", cache=True)
 def pair_force(dx, dy, dz, r2, ri, rj, ms,
                vrx, vry, vrz, wix, wiy, wiz, wjx, wjy, wjz,
