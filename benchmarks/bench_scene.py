@@ -8,14 +8,16 @@ evacuated particles removed. (Early stop is measured from the workflow's runs: s
 from __future__ import annotations
 
 import argparse
-import math
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
-from tpmsflow import params
-from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from scenes import cell_simulation  # noqa: E402
+
+from tpmsflow import params  # noqa: E402
 
 VARIANTS = {
     "as shipped": {},
@@ -34,13 +36,9 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     args = ap.parse_args(argv)
-    with xr.open_dataset(args.cell) as cell:
-        cell = cell.load()
-    L = float(cell.attrs["L"])
-    a = L / 2
-    kind = np.where(cell["kind"].values == 1, FROZEN, FREE)
+    sim, L = cell_simulation(args.cell)
     steps = int(round(args.t_star * params.time_scale(L) / params.DT))
-    print(f"# {args.cell}: {int((kind == FREE).sum())} powder, {int((kind == FROZEN).sum())} shell; "
+    print(f"# {args.cell}: {sim.n_initial_free} powder, {sim.xw.shape[0]} shell; "
           f"k_c = {args.kc:g} J m-3; {steps} steps (t* = {args.t_star}); {args.threads} thread(s)")
     print("| variant | wall [s] (median) | free particle-steps | particle-steps/s | wall / as shipped | retention at end |")
     print("|---|---|---|---|---|---|")
@@ -49,9 +47,7 @@ def main(argv=None):
         opts = VARIANTS[name]
         walls = []
         for _ in range(args.repeats):
-            st = make_state(cell["position"].values, cell["radius"].values, kind=kind)
-            sim = Simulation(st, (-a,) * 3, (a,) * 3, Material(cohesion=args.kc), dt=params.DT,
-                             n_threads=args.threads, **opts)
+            sim, _ = cell_simulation(args.cell, args.kc, args.threads, **opts)
             sim.run(10)  # compiled, first lists built
             t0 = time.perf_counter()
             sim.run(steps - 10, every=1000, callback=lambda s: None)

@@ -7,13 +7,14 @@ number of rebuilds and the time spent in ``Simulation._rebuild``.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
-import numpy as np
-import xarray as xr
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from scenes import cell_simulation  # noqa: E402
 
-from tpmsflow import params
-from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state
+from tpmsflow import params  # noqa: E402
 
 
 def main(argv=None):
@@ -23,15 +24,8 @@ def main(argv=None):
     ap.add_argument("--kc", type=float, default=0.0, help="[J m-3]")
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args(argv)
-    with xr.open_dataset(args.cell) as cell:
-        cell = cell.load()
-    L = float(cell.attrs["L"])
-    a = L / 2
-    kind = np.where(cell["kind"].values == 1, FROZEN, FREE)
+    sim, L = cell_simulation(args.cell, args.kc, args.threads)
     steps = int(round(args.t_star * params.time_scale(L) / params.DT))
-    st = make_state(cell["position"].values, cell["radius"].values, kind=kind)
-    sim = Simulation(st, (-a,) * 3, (a,) * 3, Material(cohesion=args.kc), dt=params.DT,
-                     n_threads=args.threads)
     sim.run(10)  # compiled, first lists built
     spent = [0.0]
     rebuild = sim._rebuild

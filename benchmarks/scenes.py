@@ -1,4 +1,5 @@
-"""Benchmark scenes shared by bench_engine.py and compare_peers.py."""
+"""Benchmark scenes shared by bench_engine.py, compare_peers.py, bench_scene.py and
+profile_rebuilds.py."""
 
 from __future__ import annotations
 
@@ -103,3 +104,23 @@ def random_pack_in_box(n_target, seed=0, d=D_PARTICLE, cache=None):
     kind = np.concatenate([np.full(len(pos), FREE), np.full(len(walls), FROZEN)])
     state = make_state(allpos, d / 2, kind=kind)
     return state, np.full(3, -a - 3 * d), np.full(3, a + 3 * d)
+
+
+def cell_simulation(path, kc=0.0, threads=1, **options):
+    """A ``Simulation`` of a carved TPMS cell (NetCDF of ``tpmsflow.tpms.carve``): powder free,
+    shell frozen, box = the cube [-L/2, L/2]^3, SPEC material with cohesion ``kc`` [J m-3],
+    Δt = SPEC's. ``options`` go to ``Simulation`` (measurement switches). Returns (sim, L [m])."""
+    import xarray as xr
+
+    from tpmsflow import params
+    from tpmsflow.dem import Material, Simulation
+
+    with xr.open_dataset(path) as cell:
+        cell = cell.load()
+    L = float(cell.attrs["L"])
+    a = L / 2
+    kind = np.where(cell["kind"].values == 1, FROZEN, FREE)
+    st = make_state(cell["position"].values, cell["radius"].values, kind=kind)
+    sim = Simulation(st, (-a,) * 3, (a,) * 3, Material(cohesion=kc), dt=params.DT,
+                     n_threads=threads, **options)
+    return sim, L

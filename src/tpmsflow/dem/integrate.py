@@ -22,6 +22,19 @@ import math
 from .contact import P_GN, P_GSTAR, P_GT, P_KC, P_MU, P_YSTAR, pair_force
 
 
+@njit(inline="always")
+def _open_entry(hist, rec, k, record):
+    """List entry k not in contact: its spring is zeroed (unconditional stores measured as fast
+    as testing first, within noise), and its record row when recording."""
+    hist[k, 0] = 0.0
+    hist[k, 1] = 0.0
+    hist[k, 2] = 0.0
+    if record:
+        rec[k, 0] = 0.0
+        rec[k, 1] = 0.0
+        rec[k, 2] = 0.0
+
+
 @njit(parallel=True, cache=True)
 def _init_forces(n, mass, f, t, ovl, gx, gy, gz, track):
     for i in prange(n):
@@ -83,15 +96,7 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl,
                 rj = rad[j]
                 cut = ri + rj
                 if r2 >= cut * cut:
-                    # contact open: spring zeroed (unconditional stores measured as fast as
-                    # testing first, within noise)
-                    histf[k, 0] = 0.0
-                    histf[k, 1] = 0.0
-                    histf[k, 2] = 0.0
-                    if record:
-                        recf[k, 0] = 0.0
-                        recf[k, 1] = 0.0
-                        recf[k, 2] = 0.0
+                    _open_entry(histf, recf, k, record)
                     continue
                 mj = mass[j]
                 ms = mi * mj / (mi + mj)
@@ -134,14 +139,7 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl,
                 r2 = dx * dx + dy * dy + dz * dz
                 cut = ri + radw[j]
                 if r2 >= cut * cut:
-                    if histw[k, 0] != 0.0 or histw[k, 1] != 0.0 or histw[k, 2] != 0.0:
-                        histw[k, 0] = 0.0
-                        histw[k, 1] = 0.0
-                        histw[k, 2] = 0.0
-                    if record:
-                        recw[k, 0] = 0.0
-                        recw[k, 1] = 0.0
-                        recw[k, 2] = 0.0
+                    _open_entry(histw, recw, k, record)
                     continue
                 # a frozen partner is infinitely heavy: m* = m_i
                 cfx, cfy, cfz, ctx, cty, ctz, delta, fn = pair_force(
