@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import cell_simulation  # noqa: E402
+from scenes import add_cell_arguments, cell_simulation  # noqa: E402
 
 from tpmsflow import params  # noqa: E402
 
@@ -29,10 +29,7 @@ VARIANTS = {
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--cell", required=True, help="carved cell NetCDF (tpmsflow.tpms.carve)")
-    ap.add_argument("--t-star", type=float, default=1.0, help="run length [t*]")
-    ap.add_argument("--kc", type=float, default=0.0, help="[J m-3]")
-    ap.add_argument("--threads", type=int, default=1)
+    add_cell_arguments(ap)
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     args = ap.parse_args(argv)

@@ -12,17 +12,14 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import cell_simulation  # noqa: E402
+from scenes import add_cell_arguments, cell_simulation  # noqa: E402
 
 from tpmsflow import params  # noqa: E402
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--cell", required=True, help="carved cell NetCDF (tpmsflow.tpms.carve)")
-    ap.add_argument("--t-star", type=float, default=1.0, help="run length [t*]")
-    ap.add_argument("--kc", type=float, default=0.0, help="[J m-3]")
-    ap.add_argument("--threads", type=int, default=1)
+    add_cell_arguments(ap)
     args = ap.parse_args(argv)
     sim, L = cell_simulation(args.cell, args.kc, args.threads)
     steps = int(round(args.t_star * params.time_scale(L) / params.DT))

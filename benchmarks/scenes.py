@@ -124,3 +124,11 @@ def cell_simulation(path, kc=0.0, threads=1, **options):
     sim = Simulation(st, (-a,) * 3, (a,) * 3, Material(cohesion=kc), dt=params.DT,
                      n_threads=threads, **options)
     return sim, L
+
+
+def add_cell_arguments(ap):
+    """The command-line options of the scripts that run a carved cell (``cell_simulation``)."""
+    ap.add_argument("--cell", required=True, help="carved cell NetCDF (tpmsflow.tpms.carve)")
+    ap.add_argument("--t-star", type=float, default=1.0, help="run length [t*]")
+    ap.add_argument("--kc", type=float, default=0.0, help="[J m-3]")
+    ap.add_argument("--threads", type=int, default=1)

@@ -34,7 +34,8 @@ class StabilityError(RuntimeError):
 #: (2: free-free half list + force units)
 CHECKPOINT_LAYOUT = 2
 _CKPT_ARRAYS = ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face", "f", "t",
-                "ovl", "x0", "offf", "nbf", "histf", "offw", "nbw", "histw", "units", "_recf", "_recw",
+                "ovl", "x0", "offf", "nbf", "histf", "offw", "nbw", "histw", "units", "_recf",
+                "_recw",
                 "xw", "radw", "pidw", "_startw", "lo", "hi", "g", "pff", "pfw")
 _CKPT_SCALARS = ("step", "rebuilds", "particle_steps", "n_initial_free", "dt", "skin",
                  "max_overlap_limit", "remove_outside")
@@ -181,16 +182,19 @@ class Simulation:
         raise StabilityError(self.step, self.time, int(self.pid[i]), quantity, float(value),
                              float(limit), self.dt)
 
-    def _guard(self):
-        """NaN/inf and overlap checks (at every rebuild and at the end of every run block)."""
+    def _guard(self, finite=True, overlap=True):
+        """NaN/inf and overlap checks: at the end of every run block; at every rebuild the
+        NaN/inf check before binning and the overlap check on the forces computed after it."""
         n = self.n_free
         if n == 0:
             return
         for name, arr in (("position", self.x), ("velocity", self.v),
-                          ("angular velocity", self.w)):
+                          ("angular velocity", self.w)) if finite else ():
             bad = ~np.isfinite(arr).all(axis=1)
             if bad.any():
                 self._raise(int(np.argmax(bad)), f"non-finite {name}", np.inf, np.finfo(float).max)
+        if not overlap:
+            return
         i = int(np.argmax(self.ovl))
         if self.ovl[i] > self.max_overlap_limit:
             self._raise(i, "overlap / d", self.ovl[i], self.max_overlap_limit)
@@ -204,7 +208,9 @@ class Simulation:
         self._raise(i, "displacement in one step [m]", np.sqrt(step[i]), 0.5 * self.skin)
 
     def _rebuild(self):
-        self._guard()
+        # overlaps are checked by the callers on the forces computed after the rebuild (the
+        # time loop does not track them, see compute_forces)
+        self._guard(overlap=False)
         n = self.n_free
         keep = (self.exit_step == NO_EXIT) if self.remove_outside else np.ones(n, np.bool_)
         if not keep.all():
@@ -243,8 +249,8 @@ class Simulation:
                 self._recw = np.zeros((self.nbw.size, 3), FLOAT)
         compute_forces(self.n_free, self.x, self.v, self.w, self.radius, self.mass, self.f,
                        self.t, self.ovl, self.xw, self.radw, self.offf, self.nbf, self.histf,
-                       self.offw, self.nbw, self.histw, self.units, self.pff, self.pfw, self.g[0],
-                       self.g[1], self.g[2], self.dt, record, True,
+                       self.offw, self.nbw, self.histw, self.units, self.pff, self.pfw,
+                       self.g[0], self.g[1], self.g[2], self.dt, record, True,
                        self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC)
 
     def _finish_step(self, status, record=False):
@@ -255,8 +261,7 @@ class Simulation:
             self._rebuild()
         self._forces(record)
         if status == STATUS_REBUILD:
-            # the time loop does not track overlaps (see compute_forces): check the fresh ones
-            self._guard()
+            self._guard(finite=False)  # the fresh overlaps; positions were checked by _rebuild
         final_integrate(self.n_free, self.v, self.w, self.f, self.t, self.radius, self.mass,
                         self.dt)
 
@@ -280,8 +285,8 @@ class Simulation:
         if self.frozen_pairs:
             compute_forces(nw, a["x"], a["v"], a["w"], self.radw, a["mass"], a["f"], a["t"],
                            a["ovl"], self.xw, self.radw, a["off"], a["nb"], a["h"], a["off0"],
-                           a["nb0"], a["h0"], self._unitsw, self.pff, self.pff, 0.0, 0.0, 0.0, self.dt, False, True,
-                           _EMPTY_REC, _EMPTY_REC)
+                           a["nb0"], a["h0"], self._unitsw, self.pff, self.pff, 0.0, 0.0, 0.0,
+                           self.dt, False, False, _EMPTY_REC, _EMPTY_REC)
             a["f"][:] = 0.0  # frozen: forces discarded
             a["t"][:] = 0.0
         if self.integrate_frozen:
@@ -318,8 +323,8 @@ class Simulation:
                                 self.t, self.ovl, self.radius, self.mass, self.x0, self.lo,
                                 self.hi, self.exit_step, self.exit_face, self._chunk_max,
                                 self.xw, self.radw, self.offf, self.nbf, self.histf, self.offw,
-                                self.nbw, self.histw, self.units, self.pff, self.pfw, self.g[0], self.g[1],
-                                self.g[2], self.dt, guard2, guard2, _EMPTY_REC, _EMPTY_REC)
+                                self.nbw, self.histw, self.units, self.pff, self.pfw,
+                                self.g[0], self.g[1], self.g[2], self.dt, guard2, guard2, _EMPTY_REC, _EMPTY_REC)
             self.step += s
             done += s
             self.particle_steps += s * n
