@@ -44,7 +44,7 @@ def main(argv=None):
         opts = VARIANTS[name]
         walls = []
         for _ in range(args.repeats):
-            sim, _ = cell_simulation(args.cell, args.kc, args.threads, **opts)
+            sim, _ = cell_simulation(args.cell, args.kc, args.threads, args.skin_over_d, **opts)
             sim.run(10)  # compiled, first lists built
             t0 = time.perf_counter()
             sim.run(steps - 10, every=1000, callback=lambda s: None)

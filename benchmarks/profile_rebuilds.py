@@ -21,7 +21,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     add_cell_arguments(ap)
     args = ap.parse_args(argv)
-    sim, L = cell_simulation(args.cell, args.kc, args.threads)
+    sim, L = cell_simulation(args.cell, args.kc, args.threads, args.skin_over_d)
     steps = int(round(args.t_star * params.time_scale(L) / params.DT))
     sim.run(10)  # compiled, first lists built
     spent = [0.0]

@@ -106,10 +106,11 @@ def random_pack_in_box(n_target, seed=0, d=D_PARTICLE, cache=None):
     return state, np.full(3, -a - 3 * d), np.full(3, a + 3 * d)
 
 
-def cell_simulation(path, kc=0.0, threads=1, **options):
+def cell_simulation(path, kc=0.0, threads=1, skin_over_d=None, **options):
     """A ``Simulation`` of a carved TPMS cell (NetCDF of ``tpmsflow.tpms.carve``): powder free,
     shell frozen, box = the cube [-L/2, L/2]^3, SPEC material with cohesion ``kc`` [J m-3],
-    Δt = SPEC's. ``options`` go to ``Simulation`` (measurement switches). Returns (sim, L [m])."""
+    Δt = SPEC's, skin ``skin_over_d`` x the largest diameter (None: the engine's default).
+    ``options`` go to ``Simulation`` (measurement switches). Returns (sim, L [m])."""
     import xarray as xr
 
     from tpmsflow import params
@@ -121,6 +122,8 @@ def cell_simulation(path, kc=0.0, threads=1, **options):
     a = L / 2
     kind = np.where(cell["kind"].values == 1, FROZEN, FREE)
     st = make_state(cell["position"].values, cell["radius"].values, kind=kind)
+    if skin_over_d is not None:
+        options["skin"] = skin_over_d * 2.0 * float(cell["radius"].values.max())
     sim = Simulation(st, (-a,) * 3, (a,) * 3, Material(cohesion=kc), dt=params.DT,
                      n_threads=threads, **options)
     return sim, L
@@ -132,3 +135,5 @@ def add_cell_arguments(ap):
     ap.add_argument("--t-star", type=float, default=1.0, help="run length [t*]")
     ap.add_argument("--kc", type=float, default=0.0, help="[J m-3]")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--skin-over-d", type=float, default=None,
+                    help="Verlet skin / d [1] (default: the engine's)")

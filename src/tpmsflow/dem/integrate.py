@@ -35,6 +35,18 @@ def _open_entry(hist, rec, k, record):
         rec[k, 2] = 0.0
 
 
+@njit(cache=True)
+def first_nonfinite_row(a):
+    """Index of the first row of the 2-D array a holding a NaN or inf; -1 if none (one pass,
+    no temporaries: the rebuild's NaN/inf guard took 0.46 ms with numpy, 0.06 ms so, for
+    10k particles)."""
+    for i in range(a.shape[0]):
+        for c in range(a.shape[1]):
+            if not np.isfinite(a[i, c]):
+                return i
+    return -1
+
+
 @njit(parallel=True, cache=True)
 def _init_forces(n, mass, f, t, ovl, gx, gy, gz, track):
     for i in prange(n):
@@ -176,7 +188,7 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl,
 def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
                    xw, radw,
                    offf, nbf, histf, offw, nbw, histw, units,
-                   pff, pfw, gx, gy, gz, dt, record, track, recf, recw):
+                   pff, pfw, gx, gy, gz, dt, record, track, recf, recw, init=True):
     """Forces f [N] and torques t [N m] on the n free particles; with ``track``,
     ``ovl[i] = max delta/(r_i+r_j)`` over i's contacts (what the overlap guard reads; the time
     loop skips it between guard checks: measured +10 %, 9.2e6 -> 1.0e7 particle-steps/s on the
@@ -192,8 +204,12 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     Measured (dense settled 50k bed, k_c = 0, 1 thread, quiet VM): the half list with unit
     phases replaced a full list evaluated from both sides: forces 222 -> 134 ns per
     particle-step, whole run 4.12e6 -> 6.62e6 particle-steps/s (1 thread), 7.94e6 -> 1.24e7 (2).
+
+    ``init`` False: f and t already hold m g and 0 (set by :func:`initial_integrate`), and
+    ``ovl`` is not reset (only valid without ``track``).
     """
-    _init_forces(n, mass, f, t, ovl, gx, gy, gz, track)
+    if init:
+        _init_forces(n, mass, f, t, ovl, gx, gy, gz, track)
     for phase in range(2):
         _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, histf,
                      offw, nbw, histw, pff, pfw, dt, record, track, recf, recw)
@@ -201,7 +217,8 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def initial_integrate(n, x, v, w, f, t, rad, mass, x0, dt, step, lo, hi,
-                      exit_step, exit_face, chunk_max, kick_first=False):
+                      exit_step, exit_face, chunk_max, kick_first=False, init=False,
+                      gx=0.0, gy=0.0, gz=0.0):
     """Half kick + drift; flags free particles whose centre left the box [lo, hi].
 
     ``kick_first``: first apply the previous step's final half kick (same forces), i.e. the
@@ -211,6 +228,12 @@ def initial_integrate(n, x, v, w, f, t, rad, mass, x0, dt, step, lo, hi,
 
     chunk_max[c] = (max |x - x0|^2 since the last build, max |dt v|^2 this step) over chunk c
     (non-finite values count as +inf so that they trigger the rebuild and its guard).
+
+    ``init``: also start the next force sum, f = m g [N], t = 0 (what :func:`compute_forces`
+    does first with ``init``), once the kicks have used the old forces: one parallel region
+    and one sweep over f, t per step fewer (see :func:`advance`; measured on the 10k falling
+    lattice of ``compare_peers.py``, 1 core: 3.07e7 -> 3.21e7 particle-steps/s, 2 cores within
+    noise).
     """
     half = 0.5 * dt
     size = (n + N_CHUNKS - 1) // N_CHUNKS
@@ -236,6 +259,13 @@ def initial_integrate(n, x, v, w, f, t, rad, mass, x0, dt, step, lo, hi,
                 d2 += dd * dd
                 ss = dt * v[i, a]
                 s2 += ss * ss
+            if init:
+                f[i, 0] = mass[i] * gx
+                f[i, 1] = mass[i] * gy
+                f[i, 2] = mass[i] * gz
+                t[i, 0] = 0.0
+                t[i, 1] = 0.0
+                t[i, 2] = 0.0
             if not (d2 < np.inf and s2 < np.inf):
                 d2 = np.inf
                 s2 = np.inf
@@ -290,7 +320,7 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, x0, lo, hi, exit_st
         step = step0 + s + 1
         # from the second step on, the previous step's final half kick is fused in here
         initial_integrate(n, x, v, w, f, t, rad, mass, x0, dt, step, lo, hi,
-                          exit_step, exit_face, chunk_max, s > 0)
+                          exit_step, exit_face, chunk_max, s > 0, True, gx, gy, gz)
         dmax = 0.0
         smax = 0.0
         for c in range(chunk_max.shape[0]):
@@ -302,7 +332,7 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, x0, lo, hi, exit_st
             return s + 1, STATUS_REBUILD
         compute_forces(n, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, histf,
                        offw, nbw, histw, units, pff, pfw, gx, gy, gz, dt, False, False,
-                       recf, recw)
+                       recf, recw, False)
     if nsteps > 0:
         final_integrate(n, v, w, f, t, rad, mass, dt)  # the last step's final half kick
     return nsteps, STATUS_DONE

@@ -47,11 +47,11 @@ class Grid:
         return cls(lo=lo, h=h, nc=nc)
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def cell_of(x, lo, h, nc, out):
     """Linear cell index of every row of x (clamped to the grid)."""
     n = x.shape[0]
-    for i in range(n):
+    for i in prange(n):
         c = 0
         for a in range(2, -1, -1):
             ia = int(np.floor((x[i, a] - lo[a]) / h))
@@ -88,6 +88,27 @@ def counting_sort(cells, keep, ncell):
             order[fill[c]] = i
             fill[c] += 1
     return order, start
+
+
+@njit(parallel=True, cache=True)
+def gather_rows(order, a):
+    """``a[order]`` for a 2-D array, in parallel (numpy's fancy indexing is serial; the
+    rebuild permutes 11 state arrays: 10k falling lattice, rebuild 5.2 -> 4.9 ms on 1 thread,
+    3.3 -> 3.0 ms on 2)."""
+    out = np.empty((order.shape[0], a.shape[1]), a.dtype)
+    for k in prange(order.shape[0]):
+        for c in range(a.shape[1]):
+            out[k, c] = a[order[k], c]
+    return out
+
+
+@njit(parallel=True, cache=True)
+def gather(order, a):
+    """``a[order]`` for a 1-D array, in parallel."""
+    out = np.empty(order.shape[0], a.dtype)
+    for k in prange(order.shape[0]):
+        out[k] = a[order[k]]
+    return out
 
 
 @njit(inline="always")
@@ -132,17 +153,34 @@ def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, count
                 j0 = start_s[row + x0]
                 if same and j0 <= i:
                     j0 = i + 1
-                for j in range(j0, start_s[row + x1]):
-                    dx = x[i, 0] - xs[j, 0]
-                    dy = x[i, 1] - xs[j, 1]
-                    dz = x[i, 2] - xs[j, 2]
-                    cut = rad[i] + rads[j] + skin
-                    if dx * dx + dy * dy + dz * dz < cut * cut:
-                        if fill:
+                j1 = start_s[row + x1]
+                if fill:
+                    for j in range(j0, j1):
+                        dx = x[i, 0] - xs[j, 0]
+                        dy = x[i, 1] - xs[j, 1]
+                        dz = x[i, 2] - xs[j, 2]
+                        cut = rad[i] + rads[j] + skin
+                        if dx * dx + dy * dy + dz * dz < cut * cut:
                             nb[k + c] = j
-                        elif c < cap:
-                            capped[i, c] = j
-                        c += 1
+                            c += 1
+                elif cap > 0:
+                    # branch-free: every candidate is stored, the count advances only for a
+                    # neighbour (a row that overflows the cap is rebuilt by the fallback);
+                    # measured on the 10k falling lattice, 1 thread: scan 2.26 -> 1.78 ms
+                    for j in range(j0, j1):
+                        dx = x[i, 0] - xs[j, 0]
+                        dy = x[i, 1] - xs[j, 1]
+                        dz = x[i, 2] - xs[j, 2]
+                        cut = rad[i] + rads[j] + skin
+                        capped[i, min(c, cap - 1)] = j
+                        c += int(dx * dx + dy * dy + dz * dz < cut * cut)
+                else:
+                    for j in range(j0, j1):
+                        dx = x[i, 0] - xs[j, 0]
+                        dy = x[i, 1] - xs[j, 1]
+                        dz = x[i, 2] - xs[j, 2]
+                        cut = rad[i] + rads[j] + skin
+                        c += int(dx * dx + dy * dy + dz * dz < cut * cut)
         if not fill:
             counts[i] = c
 
@@ -174,7 +212,7 @@ def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool, c
     else:
         scan_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, True,
                        counts, offsets, nb, _NO_CAP)
-    sort_rows_by_gap(x, rad, xs, rads, offsets, nb)
+    contacts_first(x, rad, xs, rads, offsets, nb)
     return offsets, nb
 
 
@@ -189,35 +227,39 @@ def compact_rows(capped, offsets, nb):
 
 
 @njit(parallel=True, cache=True)
-def sort_rows_by_gap(x, rad, xs, rads, offsets, nb):
-    """Order each row's entries by surface gap |x_i - x_j| - r_i - r_j (closest first).
+def contacts_first(x, rad, xs, rads, offsets, nb):
+    """Put each row's entries in contact at this build first, the open ones after, each part
+    in scan order.
 
-    Measured (dense settled 50k bed, k_c = 0, 1 thread): 8.3e6 -> 9.2e6 particle-steps/s. The
-    force kernel's ``if in contact`` branch then sees, per particle, the contacts first and
+    The force kernel's ``if in contact`` branch then sees, per particle, the contacts first and
     the open entries after (a pattern that persists between rebuilds), instead of an order the
-    branch predictor cannot learn. Insertion sort on keys computed once per entry.
+    branch predictor cannot learn. Measured: a full insertion sort by surface gap took the dense
+    settled 50k bed (k_c = 0, 1 thread) from 8.3e6 to 9.2e6 particle-steps/s; this branch-free
+    two-sided partition gives the kernel the same pattern (force kernel on the L = 40 d cell
+    93 ns per particle both ways, min of 7) for a quarter of the cost (10k falling lattice,
+    1 thread: 0.92 -> 0.26 ms per rebuild).
     """
     n = x.shape[0]
-    key = np.empty(nb.shape[0])
+    tmp = np.empty_like(nb)
     for i in prange(n):
         k0 = offsets[i]
-        k1 = offsets[i + 1]
-        for k in range(k0, k1):
+        lo = k0
+        hi = offsets[i + 1] - 1
+        for k in range(k0, offsets[i + 1]):
             j = nb[k]
             dx = x[i, 0] - xs[j, 0]
             dy = x[i, 1] - xs[j, 1]
             dz = x[i, 2] - xs[j, 2]
-            key[k] = math.sqrt(dx * dx + dy * dy + dz * dz) - rad[i] - rads[j]
-        for k in range(k0 + 1, k1):
-            j = nb[k]
-            g = key[k]
-            m = k - 1
-            while m >= k0 and key[m] > g:
-                nb[m + 1] = nb[m]
-                key[m + 1] = key[m]
-                m -= 1
-            nb[m + 1] = j
-            key[m + 1] = g
+            cut = rad[i] + rads[j]
+            touch = int(dx * dx + dy * dy + dz * dz < cut * cut)
+            tmp[lo if touch else hi] = j
+            lo += touch
+            hi -= 1 - touch
+        for k in range(k0, lo):
+            nb[k] = tmp[k]
+        k1 = offsets[i + 1]
+        for m in range(k1 - lo):  # the open ones were stored from the end: keep scan order
+            nb[lo + m] = tmp[k1 - 1 - m]
 
 
 @njit(cache=True)

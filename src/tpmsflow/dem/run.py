@@ -9,8 +9,10 @@ from .constants import (DEFAULT_MAX_OVERLAP, DEFAULT_SKIN_OVER_D, FACES, FLOAT, 
                         INDEX, N_CHUNKS, N_UNITS, NBR, NO_EXIT, STATUS_DONE, STATUS_REBUILD,
                         STATUS_STEP_GUARD)
 from .contact import P_YSTAR, Material, pair_coefficients
-from .integrate import advance, compute_forces, final_integrate, initial_integrate
-from .neighbors import Grid, build_list, cell_of, counting_sort, layer_units, remap_history
+from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
+                        initial_integrate)
+from .neighbors import (Grid, build_list, cell_of, counting_sort, gather, gather_rows,
+                        layer_units, remap_history)
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
 from .state import State
 
@@ -190,9 +192,9 @@ class Simulation:
             return
         for name, arr in (("position", self.x), ("velocity", self.v),
                           ("angular velocity", self.w)) if finite else ():
-            bad = ~np.isfinite(arr).all(axis=1)
-            if bad.any():
-                self._raise(int(np.argmax(bad)), f"non-finite {name}", np.inf, np.finfo(float).max)
+            i = first_nonfinite_row(arr)
+            if i >= 0:
+                self._raise(i, f"non-finite {name}", np.inf, np.finfo(float).max)
         if not overlap:
             return
         i = int(np.argmax(self.ovl))
@@ -224,7 +226,8 @@ class Simulation:
         order, start = counting_sort(cells, keep, self._ncell)
         for name in ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face", "f",
                      "t", "ovl"):
-            setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+            arr = getattr(self, name)
+            setattr(self, name, gather_rows(order, arr) if arr.ndim == 2 else gather(order, arr))
         g = self.grid
         # one-scan builds bounded by the last build's longest rows (+ 50 %, + 4)
         offf, nbf = build_list(self.x, self.radius, self.x, self.radius, start, g, self.skin, True,
