@@ -234,3 +234,34 @@ def test_bitwise_identical_one_and_two_threads():
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     for a, b in zip(*out):
         assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("cap", ["last build", "overflowing"])
+def test_rebuilt_lists_exact_and_contacts_first(monkeypatch, cap):
+    """Lists rebuilt on a dense settling bed equal brute force, both through the one-scan
+    build bounded by the last build's rows and through its fallback when a row overflows the
+    bound (count, then fill); each row lists the pairs in contact first (what the force
+    kernel's branch relies on for speed)."""
+    import tpmsflow.dem.run as run_mod
+    if cap == "overflowing":
+        monkeypatch.setattr(run_mod, "_row_cap", lambda off: 1)
+    st, lo, hi = dense_pack(2000)
+    sim = Simulation(st, lo, hi, Material(cohesion=35e3), dt=1e-6)
+    sim.run(400)
+    sim._rebuild()
+    for x2, r2, off, nb, same in ((sim.x, sim.radius, sim.offf, sim.nbf, True),
+                                  (sim.xw, sim.radw, sim.offw, sim.nbw, False)):
+        i = np.repeat(np.arange(sim.n_free), np.diff(off))
+        got = {(int(a), int(b)) for a, b in zip(i, nb)}
+        assert len(got) == nb.size
+        ref = brute_force_pairs(sim.x, sim.radius, x2, r2, sim.skin, same)
+        if same:
+            ref = {(a, b) for a, b in ref if a < b}
+        assert got == ref
+        d = sim.x[i] - x2[nb]
+        cut = sim.radius[i] + r2[nb]
+        touch = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2] < cut * cut  # as built
+        assert touch.any() and (~touch).any()
+        # in no row does an open entry precede one in contact
+        same_row = i[1:] == i[:-1]
+        assert not np.any(same_row & ~touch[:-1] & touch[1:])
