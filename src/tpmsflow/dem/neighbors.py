@@ -122,6 +122,15 @@ def _cell_xyz(xi, lo, h, nc):
     return ix, iy, iz
 
 
+@njit(inline="always")
+def _near(x, i, xs, j, cut):
+    """|x_i - xs_j| < cut, compared squared."""
+    dx = x[i, 0] - xs[j, 0]
+    dy = x[i, 1] - xs[j, 1]
+    dz = x[i, 2] - xs[j, 2]
+    return dx * dx + dy * dy + dz * dz < cut * cut
+
+
 @njit(parallel=True, cache=True)
 def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, counts, offsets, nb,
                    capped):
@@ -156,11 +165,7 @@ def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, count
                 j1 = start_s[row + x1]
                 if fill:
                     for j in range(j0, j1):
-                        dx = x[i, 0] - xs[j, 0]
-                        dy = x[i, 1] - xs[j, 1]
-                        dz = x[i, 2] - xs[j, 2]
-                        cut = rad[i] + rads[j] + skin
-                        if dx * dx + dy * dy + dz * dz < cut * cut:
+                        if _near(x, i, xs, j, rad[i] + rads[j] + skin):
                             nb[k + c] = j
                             c += 1
                 elif cap > 0:
@@ -168,19 +173,11 @@ def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, count
                     # neighbour (a row that overflows the cap is rebuilt by the fallback);
                     # measured on the 10k falling lattice, 1 thread: scan 2.26 -> 1.78 ms
                     for j in range(j0, j1):
-                        dx = x[i, 0] - xs[j, 0]
-                        dy = x[i, 1] - xs[j, 1]
-                        dz = x[i, 2] - xs[j, 2]
-                        cut = rad[i] + rads[j] + skin
                         capped[i, min(c, cap - 1)] = j
-                        c += int(dx * dx + dy * dy + dz * dz < cut * cut)
+                        c += int(_near(x, i, xs, j, rad[i] + rads[j] + skin))
                 else:
                     for j in range(j0, j1):
-                        dx = x[i, 0] - xs[j, 0]
-                        dy = x[i, 1] - xs[j, 1]
-                        dz = x[i, 2] - xs[j, 2]
-                        cut = rad[i] + rads[j] + skin
-                        c += int(dx * dx + dy * dy + dz * dz < cut * cut)
+                        c += int(_near(x, i, xs, j, rad[i] + rads[j] + skin))
         if not fill:
             counts[i] = c
 
@@ -247,11 +244,7 @@ def contacts_first(x, rad, xs, rads, offsets, nb):
         hi = offsets[i + 1] - 1
         for k in range(k0, offsets[i + 1]):
             j = nb[k]
-            dx = x[i, 0] - xs[j, 0]
-            dy = x[i, 1] - xs[j, 1]
-            dz = x[i, 2] - xs[j, 2]
-            cut = rad[i] + rads[j]
-            touch = int(dx * dx + dy * dy + dz * dz < cut * cut)
+            touch = int(_near(x, i, xs, j, rad[i] + rads[j]))
             tmp[lo if touch else hi] = j
             lo += touch
             hi -= 1 - touch
