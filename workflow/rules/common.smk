@@ -144,15 +144,21 @@ def get_run_config(wildcards):
         "snapshots_t_star",
         "histograms",
     )
-    cfg = {k: config[k] for k in keys}
+    return run_record(
+        {k: config[k] for k in keys}, wildcards, KC_KJ[wildcards.kc]
+    )
+
+
+def run_record(cfg, wildcards, k_c, **extra):
+    """A run's recorded config: ``cfg`` without the run keys that only size the job (threads,
+    assumed throughput), plus the case (geometry, k_c [kJ m-3], seed) and ``extra``."""
+    cfg = dict(cfg)
     cfg["run"] = {
         k: v
         for k, v in cfg["run"].items()
         if k not in ("threads", "expected_particle_steps_per_s")
     }
-    cfg.update(
-        geometry=wildcards.geometry, k_c=KC_KJ[wildcards.kc], seed=int(wildcards.seed)
-    )
+    cfg.update(geometry=wildcards.geometry, k_c=k_c, seed=int(wildcards.seed), **extra)
     return sort_keys(cfg)
 
 
@@ -209,15 +215,6 @@ def sve_run_config(wildcards):
     cfg = {
         k: v for k, v in SVE_CONFIGS[wildcards.setting].items() if k != "speed_vs_error"
     }
-    cfg["run"] = {
-        k: v
-        for k, v in cfg["run"].items()
-        if k not in ("threads", "expected_particle_steps_per_s")
-    }
-    cfg.update(
-        geometry=wildcards.geometry,
-        k_c=float(wildcards.kc),
-        seed=int(wildcards.seed),
-        speed_vs_error_setting=wildcards.setting,
+    return run_record(
+        cfg, wildcards, float(wildcards.kc), speed_vs_error_setting=wildcards.setting
     )
-    return sort_keys(cfg)
