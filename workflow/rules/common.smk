@@ -144,9 +144,7 @@ def get_run_config(wildcards):
         "snapshots_t_star",
         "histograms",
     )
-    return run_record(
-        {k: config[k] for k in keys}, wildcards, KC_KJ[wildcards.kc]
-    )
+    return run_record({k: config[k] for k in keys}, wildcards, KC_KJ[wildcards.kc])
 
 
 def run_record(cfg, wildcards, k_c, **extra):
