@@ -66,6 +66,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import floor_of_frozen, settling_pack  # noqa: E402
+from export_liggghts import material_fixes  # noqa: E402
 
 from tpmsflow import params  # noqa: E402
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state  # noqa: E402
@@ -232,8 +233,8 @@ def read_data(path: Path, n: int) -> dict:
 # ---------------------------------------------------------------------------------- decks
 def liggghts_deck(kc: float, check: bool) -> str:
     coh = " cohesion sjkr" if kc > 0 else ""
-    m5 = (f"fix m5 all property/global cohesionEnergyDensity peratomtypepair 2 "
-          f"{kc:g} {kc:g} {kc:g} {kc:g}\n" if kc > 0 else "")
+    fixes = material_fixes(params.YOUNG, params.POISSON, params.RESTITUTION, params.FRICTION,
+                           kc if kc > 0 else None)
     return f"""# tpmsflow compare_peers: LIGGGHTS, free spheres (type 1) on a frozen-sphere floor (type 2)
 atom_style     granular
 atom_modify    map array
@@ -247,11 +248,7 @@ group          free type 1
 group          wall type 2
 neighbor       {SKIN!r} bin
 neigh_modify   delay 0 exclude type 2 2
-fix m1 all property/global youngsModulus peratomtype 2.11e6 2.11e6
-fix m2 all property/global poissonsRatio peratomtype 0.3 0.3
-fix m3 all property/global coefficientRestitution peratomtypepair 2 0.64 0.64 0.64 0.64
-fix m4 all property/global coefficientFriction peratomtypepair 2 0.5 0.5 0.5 0.5
-{m5}pair_style     gran model hertz tangential history{coh}
+{fixes}pair_style     gran model hertz tangential history{coh}
 pair_coeff     * *
 timestep       1e-6
 fix frz wall freeze

@@ -100,11 +100,28 @@ def write_data(cell: xr.Dataset, path: Path, density: float = params.DENSITY) ->
     return {"n_powder": int((kind == 0).sum()), "n_shell": int((kind == 1).sum()), "a": a}
 
 
+def material_fixes(young, poisson, restitution, friction, kc=None) -> str:
+    """LIGGGHTS ``fix property/global`` lines of one material for atom types 1 and 2 (SI):
+    Young's modulus [Pa], Poisson ratio, restitution, friction, and the SJKR cohesion energy
+    density ``kc`` [J m-3] unless None (also used by ``compare_peers.py``)."""
+    E, nu, e, mu = young, poisson, restitution, friction
+    lines = [f"fix m1 all property/global youngsModulus peratomtype {E!r} {E!r}",
+             f"fix m2 all property/global poissonsRatio peratomtype {nu!r} {nu!r}",
+             f"fix m3 all property/global coefficientRestitution peratomtypepair 2 "
+             f"{e!r} {e!r} {e!r} {e!r}",
+             f"fix m4 all property/global coefficientFriction peratomtypepair 2 "
+             f"{mu!r} {mu!r} {mu!r} {mu!r}"]
+    if kc is not None:
+        lines.append(f"fix m5 all property/global cohesionEnergyDensity peratomtypepair 2 "
+                     f"{kc!r} {kc!r} {kc!r} {kc!r}")
+    return "\n".join(lines) + "\n"
+
+
 def deck(kc: float, a: float, every: int, material=None) -> str:
     """The study's input deck (SPEC §2) for the data file written by :func:`write_data`."""
     m = material or {"young": params.YOUNG, "poisson": params.POISSON,
                      "restitution": params.RESTITUTION, "friction": params.FRICTION}
-    E, nu, e, mu = m["young"], m["poisson"], m["restitution"], m["friction"]
+    fixes = material_fixes(m["young"], m["poisson"], m["restitution"], m["friction"], kc)
     return f"""# tpmsflow export_liggghts: discharge of a carved TPMS cell, the study's settings (SPEC §2)
 # SI units throughout. Override: -var data FILE -var steps N -var every N
 variable data  index data.cell
@@ -122,12 +139,7 @@ group          powder type 1
 group          shell type 2
 neighbor       {SKIN!r} bin
 neigh_modify   delay 0 exclude type 2 2   # shell-shell pairs never interact
-fix m1 all property/global youngsModulus peratomtype {E!r} {E!r}
-fix m2 all property/global poissonsRatio peratomtype {nu!r} {nu!r}
-fix m3 all property/global coefficientRestitution peratomtypepair 2 {e!r} {e!r} {e!r} {e!r}
-fix m4 all property/global coefficientFriction peratomtypepair 2 {mu!r} {mu!r} {mu!r} {mu!r}
-fix m5 all property/global cohesionEnergyDensity peratomtypepair 2 {kc!r} {kc!r} {kc!r} {kc!r}
-pair_style     gran model hertz tangential history cohesion sjkr
+{fixes}pair_style     gran model hertz tangential history cohesion sjkr
 pair_coeff     * *
 timestep       {params.DT!r}
 fix frz shell freeze                  # the shell is frozen ...
