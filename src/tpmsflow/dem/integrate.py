@@ -47,15 +47,21 @@ def first_nonfinite_row(a):
     return -1
 
 
+@njit(inline="always")
+def _start_sum(i, mass, f, t, gx, gy, gz):
+    """Particle i's force sum starts at its weight m g [N], its torque at 0."""
+    f[i, 0] = mass[i] * gx
+    f[i, 1] = mass[i] * gy
+    f[i, 2] = mass[i] * gz
+    t[i, 0] = 0.0
+    t[i, 1] = 0.0
+    t[i, 2] = 0.0
+
+
 @njit(parallel=True, cache=True)
 def _init_forces(n, mass, f, t, ovl, gx, gy, gz, track):
     for i in prange(n):
-        f[i, 0] = mass[i] * gx
-        f[i, 1] = mass[i] * gy
-        f[i, 2] = mass[i] * gz
-        t[i, 0] = 0.0
-        t[i, 1] = 0.0
-        t[i, 2] = 0.0
+        _start_sum(i, mass, f, t, gx, gy, gz)
         if track:
             ovl[i] = 0.0
 
@@ -260,12 +266,7 @@ def initial_integrate(n, x, v, w, f, t, rad, mass, x0, dt, step, lo, hi,
                 ss = dt * v[i, a]
                 s2 += ss * ss
             if init:
-                f[i, 0] = mass[i] * gx
-                f[i, 1] = mass[i] * gy
-                f[i, 2] = mass[i] * gz
-                t[i, 0] = 0.0
-                t[i, 1] = 0.0
-                t[i, 2] = 0.0
+                _start_sum(i, mass, f, t, gx, gy, gz)
             if not (d2 < np.inf and s2 < np.inf):
                 d2 = np.inf
                 s2 = np.inf
