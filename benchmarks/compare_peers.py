@@ -250,9 +250,9 @@ neighbor       {SKIN!r} bin
 neigh_modify   delay 0 exclude type 2 2
 {fixes}pair_style     gran model hertz tangential history{coh}
 pair_coeff     * *
-timestep       1e-6
+timestep       {params.DT!r}
 fix frz wall freeze
-fix gravi free gravity 9.81 vector 0.0 0.0 -1.0
+fix gravi free gravity {params.GRAVITY!r} vector 0.0 0.0 -1.0
 fix integr free nve/sphere
 {_thermo(check)}"""
 

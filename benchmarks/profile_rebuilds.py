@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import add_cell_arguments, cell_simulation  # noqa: E402
+from scenes import add_cell_arguments, cell_simulation, time_rebuilds  # noqa: E402
 
 from tpmsflow import params  # noqa: E402
 
@@ -24,15 +24,7 @@ def main(argv=None):
     sim, L = cell_simulation(args.cell, args.kc, args.threads, args.skin_over_d)
     steps = int(round(args.t_star * params.time_scale(L) / params.DT))
     sim.run(10)  # compiled, first lists built
-    spent = [0.0]
-    rebuild = sim._rebuild
-
-    def timed():
-        t0 = time.perf_counter()
-        rebuild()
-        spent[0] += time.perf_counter() - t0
-
-    sim._rebuild = timed  # this instance only
+    spent = time_rebuilds(sim)
     r0 = sim.rebuilds
     t0 = time.perf_counter()
     sim.run(steps - 10, every=1000, callback=lambda s: None)
@@ -40,7 +32,7 @@ def main(argv=None):
     nreb = sim.rebuilds - r0
     print(f"{args.cell}, k_c = {args.kc:g} J m-3, t* = {args.t_star} ({steps} steps), "
           f"{args.threads} thread(s): wall {wall:.1f} s, {nreb} rebuilds (every "
-          f"{steps / max(nreb, 1):.0f} steps), {spent[0]:.1f} s in rebuilds ({spent[0] / wall:.0%}), "
+          f"{steps / max(nreb, 1):.0f} steps), {spent['s']:.1f} s in rebuilds ({spent['s'] / wall:.0%}), "
           f"{sim.particle_steps / wall:.3e} particle-steps/s, {sim.n_free} free particles left")
 
 

@@ -1,5 +1,5 @@
-"""Benchmark scenes shared by bench_engine.py, compare_peers.py, bench_scene.py and
-profile_rebuilds.py."""
+"""Benchmark scenes shared by bench_engine.py, compare_peers.py, bench_scene.py,
+profile_rebuilds.py and step_cost.py."""
 
 from __future__ import annotations
 
@@ -137,3 +137,21 @@ def add_cell_arguments(ap):
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--skin-over-d", type=float, default=None,
                     help="Verlet skin / d [1] (default: the engine's)")
+
+
+def time_rebuilds(sim):
+    """Time this ``Simulation`` instance's neighbour rebuilds from now on: returns a dict whose
+    ``"s"`` [s] and ``"n"`` accumulate (reset them between measurements)."""
+    import time
+
+    spent = {"s": 0.0, "n": 0}
+    rebuild = sim._rebuild
+
+    def timed():
+        t0 = time.perf_counter()
+        rebuild()
+        spent["s"] += time.perf_counter() - t0
+        spent["n"] += 1
+
+    sim._rebuild = timed  # this instance only
+    return spent

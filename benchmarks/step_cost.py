@@ -18,7 +18,7 @@ from pathlib import Path
 import numba
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import random_pack_in_box  # noqa: E402
+from scenes import random_pack_in_box, time_rebuilds  # noqa: E402
 
 from tpmsflow.dem import Material, Simulation  # noqa: E402
 
@@ -36,27 +36,18 @@ def main(argv=None):
         st, lo, hi = random_pack_in_box(n)
         sim = Simulation(st, lo, hi, Material(cohesion=args.kc), dt=1e-6, n_threads=1)
         sim.run(args.settle)
-        spent = [0.0, 0]
-        rebuild = sim._rebuild
-
-        def timed():
-            t0 = time.perf_counter()
-            rebuild()
-            spent[0] += time.perf_counter() - t0
-            spent[1] += 1
-
-        sim._rebuild = timed  # this instance only
+        spent = time_rebuilds(sim)
         for _ in range(args.repeats):
-            spent[:] = [0.0, 0]
+            spent.update(s=0.0, n=0)
             p0 = sim.particle_steps
             t0 = time.perf_counter()
             sim.run(args.steps)
             wall = time.perf_counter() - t0
             ps = sim.particle_steps - p0
-            each = spent[0] / max(spent[1], 1) / sim.n_free * 1e9
-            print(f"N = {sim.n_free}: {wall / ps * 1e9:.1f} ns per particle-step; {spent[1]} "
-                  f"rebuilds, {spent[0] / ps * 1e9:.1f} ns per particle-step ({each:.0f} ns per "
-                  f"particle each); the rest {(wall - spent[0]) / ps * 1e9:.1f} ns", flush=True)
+            each = spent['s'] / max(spent['n'], 1) / sim.n_free * 1e9
+            print(f"N = {sim.n_free}: {wall / ps * 1e9:.1f} ns per particle-step; {spent['n']} "
+                  f"rebuilds, {spent['s'] / ps * 1e9:.1f} ns per particle-step ({each:.0f} ns per "
+                  f"particle each); the rest {(wall - spent['s']) / ps * 1e9:.1f} ns", flush=True)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,6 @@ which is safe because clamping never increases the index distance between two pa
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np

@@ -327,7 +327,8 @@ class Simulation:
                                 self.hi, self.exit_step, self.exit_face, self._chunk_max,
                                 self.xw, self.radw, self.offf, self.nbf, self.histf, self.offw,
                                 self.nbw, self.histw, self.units, self.pff, self.pfw,
-                                self.g[0], self.g[1], self.g[2], self.dt, guard2, guard2, _EMPTY_REC, _EMPTY_REC)
+                                self.g[0], self.g[1], self.g[2], self.dt, guard2, guard2,
+                                _EMPTY_REC, _EMPTY_REC)
             self.step += s
             done += s
             self.particle_steps += s * n
