@@ -36,3 +36,10 @@ N_UNITS = 16
 STATUS_DONE = 0
 STATUS_REBUILD = 1
 STATUS_STEP_GUARD = 2
+
+#: list entries per batch of the force kernel: the entries are tested, the contacts among them
+#: gathered into a scratch block, their contact law evaluated as SIMD code, and the results
+#: added to the particles (see integrate._list_forces). Measured on the flowing L = 40 d cell
+#: (force kernel alone, 1 thread): 32 -> 63.4, 64 -> 60.4, 128 -> 63.4, 256 -> 68.8 ns per
+#: particle (the scratch of 64 contacts stays in L1)
+BATCH = 64

@@ -87,26 +87,30 @@ def pair_coefficients(mi: Material, mj: Material) -> np.ndarray:
 # integrate.py alone: after editing pair_force, touch integrate.py (or delete __pycache__),
 # or stale compiled kernels run.
 @njit(inline="always", cache=True)
-def pair_force(dx, dy, dz, r2, ri, rj, ms,
-               vrx, vry, vrz, wix, wiy, wiz, wjx, wjy, wjz,
-               hist, k, ystar, gstar, cn, ct, mu, kc, dt):
-    """Force and torque on particle i from a contact with j, updating the spring ``hist[k]``.
+def pair_force(dx, dy, dz, ri, rj, ms, vrx, vry, vrz, wix, wiy, wiz, wjx, wjy, wjz,
+               hx, hy, hz, ystar, gstar, cn, ct, mu, kc, dt):
+    """Force and torque on particle i from a contact with j, and the updated spring.
 
-    ``d = x_i - x_j`` [m] with ``r2 = |d|^2`` [m2] and ``r2 < (ri + rj)^2`` (caller checks);
-    ``ms`` effective mass [kg]; ``vr = v_i - v_j`` [m s-1]; ``w_i``, ``w_j`` [rad s-1].
-    Each pair is evaluated once (half list); the caller adds the force to i and subtracts the
-    same value from j, so Newton's third law holds bitwise. The expressions are also written
-    symmetric in (i, j): evaluated from j's side, the force would be the exact negative.
+    ``d = x_i - x_j`` [m] with ``|d| < ri + rj`` (caller checks); ``ms`` effective mass [kg];
+    ``vr = v_i - v_j`` [m s-1]; ``w_i``, ``w_j`` [rad s-1]; ``h`` the tangential spring [m]
+    before this step. Each pair is evaluated once (half list); the caller adds the force to i
+    and subtracts the same value from j, so Newton's third law holds bitwise. The expressions
+    are also written symmetric in (i, j): evaluated from j's side, the force would be the
+    exact negative.
 
     ``cn``, ``ct``: damping prefactors of :func:`pair_coefficients`.
 
-    Returns (fx, fy, fz, qx, qy, qz, delta, fn_total): force on i [N], q = n x F_t [N] (the
-    torque on i is -(r_i - delta/2) q, on j -(r_j - delta/2) q [N m]), overlap [m], signed
-    normal force incl. cohesion [N].
+    Returns (fx, fy, fz, qx, qy, qz, hx, hy, hz, delta, fn_total): force on i [N],
+    q = n x F_t [N] (the torque on i is -(r_i - delta/2) q, on j -(r_j - delta/2) q [N m]),
+    the spring after this step [m], overlap [m], signed normal force incl. cohesion [N].
 
-    Cost notes (measured on the 50k dense bench, 1 thread): one shared square root for both
-    damping coefficients and a squared Coulomb test (sqrt only when sliding) gave ~10 %.
+    Written without branches (the Coulomb limit and the cohesion term are selects) so that
+    the force kernel's loop over a batch of contacts compiles to SIMD code (see
+    :func:`tpmsflow.dem.integrate._batch_law`). Cost notes (50k dense bench, 1 thread,
+    scalar code): one shared square root for both damping coefficients and a squared Coulomb
+    test gave ~10 %.
     """
+    r2 = dx * dx + dy * dy + dz * dz
     r = math.sqrt(r2)
     rinv = 1.0 / r
     nx = dx * rinv
@@ -135,44 +139,34 @@ def pair_force(dx, dy, dz, r2, ri, rj, ms,
     vty = vry - vn * ny + (nz * sx - nx * sz)
     vtz = vrz - vn * nz + (nx * sy - ny * sx)
     # tangential spring: integrate, then project onto the tangent plane
-    hx = hist[k, 0] + vtx * dt
-    hy = hist[k, 1] + vty * dt
-    hz = hist[k, 2] + vtz * dt
+    hx += vtx * dt
+    hy += vty * dt
+    hz += vtz * dt
     rsht = hx * nx + hy * ny + hz * nz
     hx -= rsht * nx
     hy -= rsht * ny
     hz -= rsht * nz
-    ftx = -kt * hx
-    fty = -kt * hy
-    ftz = -kt * hz
     shr2 = hx * hx + hy * hy + hz * hz
     ft_fric = mu * abs(fn)  # cohesion excluded from the limit (LIGGGHTS default)
-    # |F_t,spring| = kt |h| > mu |F_n|, compared squared: the sqrt is taken only when sliding
-    if kt * kt * shr2 > ft_fric * ft_fric:
-        if shr2 != 0.0:
-            ratio = ft_fric / (kt * math.sqrt(shr2))
-            ftx *= ratio
-            fty *= ratio
-            ftz *= ratio
-            hx = -ftx / kt
-            hy = -fty / kt
-            hz = -ftz / kt
-        else:
-            ftx = 0.0
-            fty = 0.0
-            ftz = 0.0
-    else:
-        ftx -= gammat * vtx
-        fty -= gammat * vty
-        ftz -= gammat * vtz
-    hist[k, 0] = hx
-    hist[k, 1] = hy
-    hist[k, 2] = hz
-    # SJKR cohesion: k_c times the exact lens area, written symmetric in (ri, rj)
-    if kc > 0.0:
-        dr = ri - rj
-        area = -0.25 * math.pi * (r - cut) * (r + cut) * (r2 - dr * dr) / r2
-        fn -= kc * area
+    # |F_t,spring| = kt |h| > mu |F_n| (compared squared): sliding, the spring is scaled back
+    # to the Coulomb limit and the tangential damping dropped (LIGGGHTS). The scale is
+    # computed for every contact and selected (shr2 = 0 never slides, so its inf is never
+    # taken)
+    slide = kt * kt * shr2 > ft_fric * ft_fric
+    scale = ft_fric / (kt * math.sqrt(shr2))
+    s = scale if slide else 1.0
+    gt = 0.0 if slide else gammat
+    hx *= s
+    hy *= s
+    hz *= s
+    ftx = -kt * hx - gt * vtx
+    fty = -kt * hy - gt * vty
+    ftz = -kt * hz - gt * vtz
+    # SJKR cohesion: k_c times the exact lens area, written symmetric in (ri, rj); computed
+    # for every contact (kc = 0 adds an exact 0)
+    dr = ri - rj
+    area = -0.25 * math.pi * (r - cut) * (r + cut) * (r2 - dr * dr) / r2
+    fn -= kc * area
     fx = fn * nx + ftx
     fy = fn * ny + fty
     fz = fn * nz + ftz
@@ -180,7 +174,7 @@ def pair_force(dx, dy, dz, r2, ri, rj, ms,
     qx = ny * ftz - nz * fty
     qy = nz * ftx - nx * ftz
     qz = nx * fty - ny * ftx
-    return fx, fy, fz, qx, qy, qz, delta, fn
+    return fx, fy, fz, qx, qy, qz, hx, hy, hz, delta, fn
 
 
 def lens_area(r, ri, rj):

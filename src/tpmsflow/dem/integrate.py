@@ -8,31 +8,21 @@ partners in ``compute_forces``.
 Threading: the integration kernels are ``prange`` loops over free particles in which iteration i
 writes only row i; the force kernel runs the half list's units of one parity at a time (see
 :mod:`tpmsflow.dem.neighbors`). No races, no atomics, and the result does not depend on the
-number of threads. Max reductions run over ``N_CHUNKS`` fixed chunks.
+number of threads. Max reductions run over ``N_CHUNKS`` fixed chunks. Within a unit the list
+entries are processed in batches of ``BATCH`` whose contact law runs as SIMD code
+(:func:`_list_forces`).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
-from .constants import N_CHUNKS, NO_EXIT, STATUS_DONE, STATUS_REBUILD, STATUS_STEP_GUARD
-import math
-
+from .constants import (BATCH, N_CHUNKS, NO_EXIT, STATUS_DONE, STATUS_REBUILD,
+                        STATUS_STEP_GUARD)
 from .contact import P_GN, P_GSTAR, P_GT, P_KC, P_MU, P_YSTAR, pair_force
-
-
-@njit(inline="always")
-def _open_entry(hist, rec, k, record):
-    """List entry k not in contact: its spring is zeroed (unconditional stores measured as fast
-    as testing first, within noise), and its record row when recording."""
-    hist[k, 0] = 0.0
-    hist[k, 1] = 0.0
-    hist[k, 2] = 0.0
-    if record:
-        rec[k, 0] = 0.0
-        rec[k, 1] = 0.0
-        rec[k, 2] = 0.0
 
 
 @njit(cache=True)
@@ -66,135 +56,194 @@ def _init_forces(n, mass, f, t, ovl, gx, gy, gz, track):
             ovl[i] = 0.0
 
 
-@njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
-def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl,
-                 xw, radw, offf, nbf, histf, offw, nbw, histw,
-                 pff, pfw, dt, record, track, recf, recw):
-    """Contacts of the units of one parity (``phase``): units 2u + phase run in parallel.
+# rows of a batch's scratch block (``scr[slot]``, row r at [r * BATCH, (r + 1) * BATCH)):
+# the contact law's inputs ...
+_DX, _RI, _RJ, _MI, _MJ, _VR, _WI, _WJ, _H0 = 0, 3, 4, 5, 6, 7, 10, 13, 16
+# ... and its results: force on i, torques on i and j, spring, overlap, normal force
+_F, _TI, _TJ, _H, _DELTA, _FN = 19, 22, 25, 28, 31, 32
+#: rows of the float scratch block of one batch
+N_SCRATCH = 33
+# rows of the integer block (``sci[slot]``): i, j, list entry k of each contact; entry flags
+_I, _J, _K, _FLAG = 0, 1, 2, 3
+#: rows of the integer scratch block of one batch
+N_SCRATCH_INT = 4
 
-    Measured on the dense settled 50k bed (k_c = 0, 1 thread, this kernel alone, quiet VM):
-    - row indices as unsigned integers (``np.uint64``): Numba then skips the negative-index
-      wraparound on every array access, 121 -> 105 ns per particle-step, bitwise the same;
-    - ``error_model="numpy"`` (no ZeroDivisionError check per division) with
-      ``fastmath={"contract"}`` (fused multiply-add): 131 -> 121 ns. Neither changes the
-      symmetry the tests check: the same code evaluates every pair once, with j's force the
-      negated value;
-    - flat loops over each unit's entries with the contacts compacted first (no mispredicted
-      ``if in contact`` branch) measured 130 ns against 121 ns: not kept.
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _batch_law(s, cnt, ystar, gstar, cn, ct, mu, kc, dt, frozen):
+    """The contact law of the first ``cnt`` contacts of a scratch block ``s``.
+
+    One loop over contiguous rows without branches: LLVM compiles it to SIMD code (4 contacts
+    per AVX2 instruction; checked in the assembly: ``vsqrtpd``, ``vdivpd``). The row offsets
+    are compile-time multiples of ``BATCH``, which lets LLVM prove that the result rows do not
+    overlap the input rows (with a run-time row stride it did not vectorise). Measured on a
+    synthetic batch: 15.9 ns per contact scalar, 5.5 ns vectorised. ``frozen``: partner j is a
+    frozen particle (infinitely heavy: m* = m_i).
     """
-    yff, gff, mff, kff = pff[P_YSTAR], pff[P_GSTAR], pff[P_MU], pff[P_KC]
-    nff, tff = pff[P_GN], pff[P_GT]
-    yfw, gfw, mfw, kfw = pfw[P_YSTAR], pfw[P_GSTAR], pfw[P_MU], pfw[P_KC]
-    nfw, tfw = pfw[P_GN], pfw[P_GT]
+    for c0 in range(cnt):
+        c = np.uint64(c0)
+        mi = s[_MI * BATCH + c]
+        mj = s[_MJ * BATCH + c]
+        ms = mi if frozen else mi * mj / (mi + mj)
+        fx, fy, fz, qx, qy, qz, hx, hy, hz, delta, fn = pair_force(
+            s[_DX * BATCH + c], s[(_DX + 1) * BATCH + c], s[(_DX + 2) * BATCH + c],
+            s[_RI * BATCH + c], s[_RJ * BATCH + c], ms,
+            s[_VR * BATCH + c], s[(_VR + 1) * BATCH + c], s[(_VR + 2) * BATCH + c],
+            s[_WI * BATCH + c], s[(_WI + 1) * BATCH + c], s[(_WI + 2) * BATCH + c],
+            s[_WJ * BATCH + c], s[(_WJ + 1) * BATCH + c], s[(_WJ + 2) * BATCH + c],
+            s[_H0 * BATCH + c], s[(_H0 + 1) * BATCH + c], s[(_H0 + 2) * BATCH + c],
+            ystar, gstar, cn, ct, mu, kc, dt)
+        # torque -c n x F_t on both (n and F_t both flip sign seen from j)
+        ci = s[_RI * BATCH + c] - 0.5 * delta
+        cj = s[_RJ * BATCH + c] - 0.5 * delta
+        s[_F * BATCH + c] = fx
+        s[(_F + 1) * BATCH + c] = fy
+        s[(_F + 2) * BATCH + c] = fz
+        s[_TI * BATCH + c] = -ci * qx
+        s[(_TI + 1) * BATCH + c] = -ci * qy
+        s[(_TI + 2) * BATCH + c] = -ci * qz
+        s[_TJ * BATCH + c] = -cj * qx
+        s[(_TJ + 1) * BATCH + c] = -cj * qy
+        s[(_TJ + 2) * BATCH + c] = -cj * qz
+        s[_H * BATCH + c] = hx
+        s[(_H + 1) * BATCH + c] = hy
+        s[(_H + 2) * BATCH + c] = hz
+        s[_DELTA * BATCH + c] = delta
+        s[_FN * BATCH + c] = fn
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, rads, masss,
+                 f, t, ovl, s, si, coef, dt, record, track, frozen):
+    """The contacts of list entries [k0, k1) (entry k pairs particle ``rows[k]`` with
+    ``nb[k]``), in batches of ``BATCH`` entries.
+
+    Each batch: (1) distance test of every entry (flags in ``si[_FLAG]``); (2) the contacts'
+    entry numbers compacted (branch-free); (3) their state copied into the scratch block ``s``
+    and the batch's springs (and records) zeroed, so that entries not in contact end with a
+    zero spring; (4) the contact law of the whole batch as SIMD code (:func:`_batch_law`);
+    (5) the results added to i (and subtracted from j, or nothing for a frozen partner: the
+    same value, so Newton's third law holds bitwise) in entry order, springs written back.
+    The partners are ``xs, vs, ws, rads, masss`` (``vs, ws, masss`` unused when ``frozen``).
+
+    Measured on the flowing L = 40 d cell (force kernel alone, 1 thread, alternating with the
+    row-by-row scalar kernel it replaced, which evaluated each contact as its entry was met):
+    86-89 -> 60-63 ns per particle-step (-30 %). Of the 60 ns, 42 ns are steps (1)-(2)
+    and the frozen list, ~10 ns the copy (3), 12 ns the law (4) and 13 ns the scatter (5).
+    """
+    ystar, gstar, mu, kc = coef[P_YSTAR], coef[P_GSTAR], coef[P_MU], coef[P_KC]
+    cn, ct = coef[P_GN], coef[P_GT]
+    flag = si[_FLAG]
+    for kb in range(k0, k1, BATCH):
+        ke = min(kb + BATCH, k1)
+        # (1) distance tests
+        for q0 in range(kb, ke):
+            q = np.uint64(q0)
+            i = np.uint64(rows[q])
+            j = np.uint64(nb[q])
+            dx = x[i, 0] - xs[j, 0]
+            dy = x[i, 1] - xs[j, 1]
+            dz = x[i, 2] - xs[j, 2]
+            cut = rad[i] + rads[j]
+            flag[q0 - kb] = dx * dx + dy * dy + dz * dz < cut * cut
+        # (2) compaction
+        cnt = 0
+        for q in range(ke - kb):
+            si[_K, cnt] = kb + q
+            cnt += flag[q]
+        # (3) gather
+        for c0 in range(cnt):
+            c = np.uint64(c0)
+            k = np.uint64(si[_K, c])
+            i = np.uint64(rows[k])
+            j = np.uint64(nb[k])
+            si[_I, c] = i
+            si[_J, c] = j
+            for a in range(3):
+                s[(_DX + a) * BATCH + c] = x[i, a] - xs[j, a]
+                s[(_H0 + a) * BATCH + c] = hist[k, a]
+                s[(_WI + a) * BATCH + c] = w[i, a]
+            s[_RI * BATCH + c] = rad[i]
+            s[_RJ * BATCH + c] = rads[j]
+            s[_MI * BATCH + c] = mass[i]
+            if frozen:
+                for a in range(3):
+                    s[(_VR + a) * BATCH + c] = v[i, a]
+                    s[(_WJ + a) * BATCH + c] = 0.0
+            else:
+                s[_MJ * BATCH + c] = masss[j]
+                for a in range(3):
+                    s[(_VR + a) * BATCH + c] = v[i, a] - vs[j, a]
+                    s[(_WJ + a) * BATCH + c] = ws[j, a]
+        for q in range(kb, ke):
+            for a in range(3):
+                hist[q, a] = 0.0
+        if record:
+            for q in range(kb, ke):
+                for a in range(3):
+                    rec[q, a] = 0.0
+        # (4) the contact law, SIMD
+        _batch_law(s, cnt, ystar, gstar, cn, ct, mu, kc, dt, frozen)
+        # (5) scatter
+        for c0 in range(cnt):
+            c = np.uint64(c0)
+            i = np.uint64(si[_I, c])
+            j = np.uint64(si[_J, c])
+            k = np.uint64(si[_K, c])
+            for a in range(3):
+                f[i, a] += s[(_F + a) * BATCH + c]
+                t[i, a] += s[(_TI + a) * BATCH + c]
+                hist[k, a] = s[(_H + a) * BATCH + c]
+            if not frozen:
+                for a in range(3):
+                    f[j, a] -= s[(_F + a) * BATCH + c]
+                    t[j, a] += s[(_TJ + a) * BATCH + c]
+            if track:
+                o = s[_DELTA * BATCH + c] / (s[_RI * BATCH + c] + s[_RJ * BATCH + c])
+                if o > ovl[i]:
+                    ovl[i] = o
+                if not frozen and o > ovl[j]:
+                    ovl[j] = o
+            if record:
+                fx = s[_F * BATCH + c]
+                fy = s[(_F + 1) * BATCH + c]
+                fz = s[(_F + 2) * BATCH + c]
+                rec[k, 0] = s[_DELTA * BATCH + c]
+                rec[k, 1] = s[_FN * BATCH + c]
+                rec[k, 2] = math.sqrt(fx * fx + fy * fy + fz * fz)
+
+
+@njit(parallel=True, cache=True)
+def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf,
+                 histf, offw, nbw, roww, histw, pff, pfw, dt, record, track, recf, recw,
+                 scr, sci):
+    """Contacts of the units of one parity (``phase``): units 2u + phase run in parallel,
+    each with its own scratch blocks ``scr[u // 2]``, ``sci[u // 2]``; a unit's rows are
+    contiguous, so its free-free and its free-frozen entries are two entry ranges.
+
+    Measured on the dense settled 50k bed (k_c = 0, 1 thread, this kernel alone, quiet VM),
+    in the row-by-row kernel before the batches: row indices as unsigned integers
+    (``np.uint64``: Numba skips the negative-index wraparound on every access) 121 -> 105 ns
+    per particle-step; ``error_model="numpy"`` with ``fastmath={"contract"}`` 131 -> 121 ns.
+    Both are kept in :func:`_list_forces`.
+    """
     nu = units.shape[0] - 1
     for uu in prange((nu - phase + 1) // 2):
         u = 2 * uu + phase
-        for i0 in range(units[u], units[u + 1]):
-            i = np.uint64(i0)
-            xi0 = x[i, 0]
-            xi1 = x[i, 1]
-            xi2 = x[i, 2]
-            ri = rad[i]
-            mi = mass[i]
-            fx = 0.0
-            fy = 0.0
-            fz = 0.0
-            tx = 0.0
-            ty = 0.0
-            tz = 0.0
-            omax = ovl[i] if track else 0.0
-            # free-free half list: each pair once, the force added to i and subtracted from j
-            for k0 in range(offf[i], offf[i + 1]):
-                k = np.uint64(k0)
-                j = np.uint64(nbf[k])
-                dx = xi0 - x[j, 0]
-                dy = xi1 - x[j, 1]
-                dz = xi2 - x[j, 2]
-                r2 = dx * dx + dy * dy + dz * dz
-                rj = rad[j]
-                cut = ri + rj
-                if r2 >= cut * cut:
-                    _open_entry(histf, recf, k, record)
-                    continue
-                mj = mass[j]
-                ms = mi * mj / (mi + mj)
-                cfx, cfy, cfz, ctx, cty, ctz, delta, fn = pair_force(
-                    dx, dy, dz, r2, ri, rj, ms,
-                    v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
-                    w[i, 0], w[i, 1], w[i, 2], w[j, 0], w[j, 1], w[j, 2],
-                    histf, k, yff, gff, nff, tff, mff, kff, dt)
-                # torque -c n x F_t on both (n and F_t both flip sign seen from j)
-                ci = ri - 0.5 * delta
-                cj = rj - 0.5 * delta
-                fx += cfx
-                fy += cfy
-                fz += cfz
-                tx -= ci * ctx
-                ty -= ci * cty
-                tz -= ci * ctz
-                f[j, 0] -= cfx
-                f[j, 1] -= cfy
-                f[j, 2] -= cfz
-                t[j, 0] -= cj * ctx
-                t[j, 1] -= cj * cty
-                t[j, 2] -= cj * ctz
-                if track:
-                    o = delta / cut
-                    if o > omax:
-                        omax = o
-                    if o > ovl[j]:
-                        ovl[j] = o
-                if record:
-                    recf[k, 0] = delta
-                    recf[k, 1] = fn
-                    recf[k, 2] = math.sqrt(cfx * cfx + cfy * cfy + cfz * cfz)
-            for k0 in range(offw[i], offw[i + 1]):
-                k = np.uint64(k0)
-                j = np.uint64(nbw[k])
-                dx = xi0 - xw[j, 0]
-                dy = xi1 - xw[j, 1]
-                dz = xi2 - xw[j, 2]
-                r2 = dx * dx + dy * dy + dz * dz
-                cut = ri + radw[j]
-                if r2 >= cut * cut:
-                    _open_entry(histw, recw, k, record)
-                    continue
-                # a frozen partner is infinitely heavy: m* = m_i
-                cfx, cfy, cfz, ctx, cty, ctz, delta, fn = pair_force(
-                    dx, dy, dz, r2, ri, radw[j], mi,
-                    v[i, 0], v[i, 1], v[i, 2],
-                    w[i, 0], w[i, 1], w[i, 2], 0.0, 0.0, 0.0,
-                    histw, k, yfw, gfw, nfw, tfw, mfw, kfw, dt)
-                ci = ri - 0.5 * delta
-                fx += cfx
-                fy += cfy
-                fz += cfz
-                tx -= ci * ctx
-                ty -= ci * cty
-                tz -= ci * ctz
-                if track:
-                    o = delta / cut
-                    if o > omax:
-                        omax = o
-                if record:
-                    recw[k, 0] = delta
-                    recw[k, 1] = fn
-                    recw[k, 2] = math.sqrt(cfx * cfx + cfy * cfy + cfz * cfz)
-            f[i, 0] += fx
-            f[i, 1] += fy
-            f[i, 2] += fz
-            t[i, 0] += tx
-            t[i, 1] += ty
-            t[i, 2] += tz
-            if track:
-                ovl[i] = omax
+        s = scr[uu]
+        si = sci[uu]
+        _list_forces(offf[units[u]], offf[units[u + 1]], rowf, nbf, histf, recf, x, v, w, rad,
+                     mass, x, v, w, rad, mass, f, t, ovl, s, si, pff, dt, record, track, False)
+        _list_forces(offw[units[u]], offw[units[u + 1]], roww, nbw, histw, recw, x, v, w, rad,
+                     mass, xw, v, w, radw, mass, f, t, ovl, s, si, pfw, dt, record, track,
+                     True)
 
 
 @njit(cache=True)
 def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
                    xw, radw,
-                   offf, nbf, histf, offw, nbw, histw, units,
-                   pff, pfw, gx, gy, gz, dt, record, track, recf, recw, init=True):
+                   offf, nbf, rowf, histf, offw, nbw, roww, histw, units,
+                   pff, pfw, gx, gy, gz, dt, record, track, recf, recw, scr, sci, init=True):
     """Forces f [N] and torques t [N m] on the n free particles; with ``track``,
     ``ovl[i] = max delta/(r_i+r_j)`` over i's contacts (what the overlap guard reads; the time
     loop skips it between guard checks: measured +10 %, 9.2e6 -> 1.0e7 particle-steps/s on the
@@ -205,7 +254,10 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     :func:`~tpmsflow.dem.neighbors.layer_units`) are processed even ones in parallel, then odd
     ones, so the sum on each particle is taken in the same order for any thread count.
     When ``record`` is true, ``recf[k]``/``recw[k]`` get (delta [m], normal force [N], |F| [N])
-    of list entry k (delta = 0 for entries not in contact).
+    of list entry k (delta = 0 for entries not in contact). ``rowf``/``roww``: the row (free
+    particle) of each list entry (:func:`~tpmsflow.dem.neighbors.entry_rows`); ``scr``,
+    ``sci``: scratch blocks, (>= units/2, N_SCRATCH * BATCH) float and
+    (>= units/2, N_SCRATCH_INT, BATCH) int64 (:func:`scratch`).
 
     Measured (dense settled 50k bed, k_c = 0, 1 thread, quiet VM): the half list with unit
     phases replaced a full list evaluated from both sides: forces 222 -> 134 ns per
@@ -214,11 +266,26 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     ``init`` False: f and t already hold m g and 0 (set by :func:`initial_integrate`), and
     ``ovl`` is not reset (only valid without ``track``).
     """
+    # BATCH is compiled into the kernels: scratch of another size (a stale on-disk cache after
+    # an edit of constants.py) must not be written past its end
+    if (sci.shape[2] != BATCH or sci.shape[1] != N_SCRATCH_INT
+            or scr.shape[1] != N_SCRATCH * BATCH or sci.shape[0] < units.shape[0] // 2
+            or scr.shape[0] != sci.shape[0]):
+        raise ValueError("force-kernel scratch does not match the compiled BATCH/units")
     if init:
         _init_forces(n, mass, f, t, ovl, gx, gy, gz, track)
     for phase in range(2):
-        _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, histf,
-                     offw, nbw, histw, pff, pfw, dt, record, track, recf, recw)
+        _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf,
+                     histf, offw, nbw, roww, histw, pff, pfw, dt, record, track, recf, recw,
+                     scr, sci)
+
+
+def scratch(n_units):
+    """Scratch blocks of the force kernel for up to ``n_units`` units (one per unit of a
+    phase; zeroed, so that no stale non-finite value ever enters the SIMD law)."""
+    slots = (n_units + 1) // 2
+    return (np.zeros((slots, N_SCRATCH * BATCH)), np.zeros((slots, N_SCRATCH_INT, BATCH),
+                                                             np.int64))
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
@@ -309,8 +376,8 @@ def final_integrate(n, v, w, f, t, rad, mass, dt):
 
 @njit(cache=True)
 def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, x0, lo, hi, exit_step, exit_face,
-            chunk_max, xw, radw, offf, nbf, histf, offw, nbw, histw, units, pff, pfw,
-            gx, gy, gz, dt, rebuild_d2, guard_s2, recf, recw):
+            chunk_max, xw, radw, offf, nbf, rowf, histf, offw, nbw, roww, histw, units, pff, pfw,
+            gx, gy, gz, dt, rebuild_d2, guard_s2, recf, recw, scr, sci):
     """Run up to ``nsteps`` whole steps without leaving compiled code.
 
     Returns (steps started, status). On ``STATUS_REBUILD`` / ``STATUS_STEP_GUARD`` the last
@@ -331,9 +398,9 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, x0, lo, hi, exit_st
             return s + 1, STATUS_STEP_GUARD
         if dmax > rebuild_d2:
             return s + 1, STATUS_REBUILD
-        compute_forces(n, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, histf,
-                       offw, nbw, histw, units, pff, pfw, gx, gy, gz, dt, False, False,
-                       recf, recw, False)
+        compute_forces(n, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf, histf,
+                       offw, nbw, roww, histw, units, pff, pfw, gx, gy, gz, dt, False, False,
+                       recf, recw, scr, sci, False)
     if nsteps > 0:
         final_integrate(n, v, w, f, t, rad, mass, dt)  # the last step's final half kick
     return nsteps, STATUS_DONE

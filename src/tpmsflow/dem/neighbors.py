@@ -254,6 +254,18 @@ def contacts_first(x, rad, xs, rads, offsets, nb):
             nb[lo + m] = tmp[k1 - 1 - m]
 
 
+@njit(parallel=True, cache=True)
+def entry_rows(offsets):
+    """The row of every entry of a CSR list: ``rows[k] = i`` for k in [offsets[i],
+    offsets[i + 1]) (what lets the force kernel walk a unit's entries as one flat range)."""
+    n = offsets.shape[0] - 1
+    rows = np.empty(offsets[n], NBR)
+    for i in prange(n):
+        for k in range(offsets[i], offsets[i + 1]):
+            rows[k] = i
+    return rows
+
+
 @njit(cache=True)
 def layer_units(start, nc, n_units):
     """Split the cell-sorted particles into at most ``n_units`` units of whole z-layers.

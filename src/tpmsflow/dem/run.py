@@ -10,9 +10,9 @@ from .constants import (DEFAULT_MAX_OVERLAP, DEFAULT_SKIN_OVER_D, FACES, FLOAT, 
                         STATUS_STEP_GUARD)
 from .contact import P_YSTAR, Material, pair_coefficients
 from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
-                        initial_integrate)
-from .neighbors import (Grid, build_list, cell_of, counting_sort, gather, gather_rows,
-                        layer_units, remap_history)
+                        initial_integrate, scratch)
+from .neighbors import (Grid, build_list, cell_of, counting_sort, entry_rows, gather,
+                        gather_rows, layer_units, remap_history)
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
 from .state import State
 
@@ -158,6 +158,7 @@ class Simulation:
         self.nbw = np.zeros(0, NBR)
         self.histw = np.zeros((0, 3), FLOAT)
         self._recf = self._recw = _EMPTY_REC
+        self._scr, self._sci = scratch(N_UNITS)
         self._rebuild()
         self._forces(record=True)
         self._guard()  # refuses an initial state with overlaps above the limit
@@ -241,8 +242,13 @@ class Simulation:
         remap_history(order, offw, nbw, self.offw, self.nbw, self.histw, False, histw)
         self.offf, self.nbf, self.histf = offf, nbf, histf
         self.offw, self.nbw, self.histw = offw, nbw, histw
+        self._entry_rows()
         self.x0 = self.x.copy()
         self.rebuilds += 1
+
+    def _entry_rows(self):
+        self.rowf = entry_rows(self.offf)
+        self.roww = entry_rows(self.offw)
 
     def _forces(self, record=False):
         if record:
@@ -251,10 +257,11 @@ class Simulation:
             if self._recw.shape[0] != self.nbw.size:
                 self._recw = np.zeros((self.nbw.size, 3), FLOAT)
         compute_forces(self.n_free, self.x, self.v, self.w, self.radius, self.mass, self.f,
-                       self.t, self.ovl, self.xw, self.radw, self.offf, self.nbf, self.histf,
-                       self.offw, self.nbw, self.histw, self.units, self.pff, self.pfw,
-                       self.g[0], self.g[1], self.g[2], self.dt, record, True,
-                       self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC)
+                       self.t, self.ovl, self.xw, self.radw, self.offf, self.nbf, self.rowf,
+                       self.histf, self.offw, self.nbw, self.roww, self.histw, self.units,
+                       self.pff, self.pfw, self.g[0], self.g[1], self.g[2], self.dt, record, True,
+                       self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC,
+                       self._scr, self._sci)
 
     def _finish_step(self, status, record=False):
         """Complete a step stopped after its drift: rebuild (or raise), forces, half kick."""
@@ -277,19 +284,21 @@ class Simulation:
             "exit_step": np.full(nw, NO_EXIT, INDEX), "exit_face": np.full(nw, -1, np.int8),
             "off0": np.zeros(nw + 1, INDEX), "nb0": np.zeros(0, NBR), "h0": np.zeros((0, 3)),
         }
+        self._aw["rows0"] = self._aw["nb0"]
         if self.frozen_pairs:
             off, nb = build_list(self.xw, self.radw, self.xw, self.radw, self._startw, self.grid,
                                  self.skin, True)
-            self._aw.update(off=off, nb=nb, h=np.zeros((nb.size, 3)))
+            self._aw.update(off=off, nb=nb, rows=entry_rows(off), h=np.zeros((nb.size, 3)))
 
     def _ablation_step(self):
         """The work skipped by default (see ``integrate_frozen``, ``frozen_pairs``)."""
         a, nw = self._aw, self.xw.shape[0]
         if self.frozen_pairs:
             compute_forces(nw, a["x"], a["v"], a["w"], self.radw, a["mass"], a["f"], a["t"],
-                           a["ovl"], self.xw, self.radw, a["off"], a["nb"], a["h"], a["off0"],
-                           a["nb0"], a["h0"], self._unitsw, self.pff, self.pff, 0.0, 0.0, 0.0,
-                           self.dt, False, False, _EMPTY_REC, _EMPTY_REC)
+                           a["ovl"], self.xw, self.radw, a["off"], a["nb"], a["rows"], a["h"],
+                           a["off0"], a["nb0"], a["rows0"], a["h0"], self._unitsw, self.pff,
+                           self.pff, 0.0, 0.0, 0.0, self.dt, False, False, _EMPTY_REC,
+                           _EMPTY_REC, self._scr, self._sci)
             a["f"][:] = 0.0  # frozen: forces discarded
             a["t"][:] = 0.0
         if self.integrate_frozen:
@@ -325,10 +334,11 @@ class Simulation:
             s, status = advance(nsteps - 1 - done, self.step, n, self.x, self.v, self.w, self.f,
                                 self.t, self.ovl, self.radius, self.mass, self.x0, self.lo,
                                 self.hi, self.exit_step, self.exit_face, self._chunk_max,
-                                self.xw, self.radw, self.offf, self.nbf, self.histf, self.offw,
-                                self.nbw, self.histw, self.units, self.pff, self.pfw,
-                                self.g[0], self.g[1], self.g[2], self.dt, guard2, guard2,
-                                _EMPTY_REC, _EMPTY_REC)
+                                self.xw, self.radw, self.offf, self.nbf, self.rowf,
+                                self.histf, self.offw, self.nbw, self.roww, self.histw,
+                                self.units, self.pff, self.pfw, self.g[0], self.g[1], self.g[2],
+                                self.dt, guard2, guard2, _EMPTY_REC, _EMPTY_REC, self._scr,
+                                self._sci)
             self.step += s
             done += s
             self.particle_steps += s * n
@@ -481,6 +491,8 @@ class Simulation:
         sim._gone_step = [data["gone_step"]]
         sim._gone_face = [data["gone_face"]]
         sim._chunk_max = np.zeros((N_CHUNKS, 2), FLOAT)
+        sim._scr, sim._sci = scratch(N_UNITS)
+        sim._entry_rows()
         sim.material = material
         sim.wall_material = wall_material
         sim.n_threads = n_threads
