@@ -237,11 +237,11 @@ def test_bitwise_identical_one_and_two_threads():
 
 
 @pytest.mark.parametrize("cap", ["last build", "overflowing"])
-def test_rebuilt_lists_exact_and_contacts_first(monkeypatch, cap):
+def test_rebuilt_lists_exact(monkeypatch, cap):
     """Lists rebuilt on a dense settling bed equal brute force, both through the one-scan
     build bounded by the last build's rows and through its fallback when a row overflows the
-    bound (count, then fill); each row lists the pairs in contact first (what the force
-    kernel's branch relies on for speed)."""
+    bound (count, then fill); every row in scan order (ascending j: both ways of building
+    must give the same list, and the force kernel's summation order depends on it)."""
     import tpmsflow.dem.run as run_mod
     if cap == "overflowing":
         monkeypatch.setattr(run_mod, "_row_cap", lambda off: 1)
@@ -258,13 +258,9 @@ def test_rebuilt_lists_exact_and_contacts_first(monkeypatch, cap):
         if same:
             ref = {(a, b) for a, b in ref if a < b}
         assert got == ref
-        d = sim.x[i] - x2[nb]
-        cut = sim.radius[i] + r2[nb]
-        touch = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2] < cut * cut  # as built
-        assert touch.any() and (~touch).any()
-        # in no row does an open entry precede one in contact
+        assert np.array_equal(sim.rowf if same else sim.roww, i)
         same_row = i[1:] == i[:-1]
-        assert not np.any(same_row & ~touch[:-1] & touch[1:])
+        assert same_row.any() and np.all(nb[1:][same_row] > nb[:-1][same_row])
 
 
 def _reference_forces(sim):

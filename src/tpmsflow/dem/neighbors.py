@@ -208,7 +208,6 @@ def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool, c
     else:
         scan_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, True,
                        counts, offsets, nb, _NO_CAP)
-    contacts_first(x, rad, xs, rads, offsets, nb)
     return offsets, nb
 
 
@@ -220,38 +219,6 @@ def compact_rows(capped, offsets, nb):
         k0 = offsets[i]
         for c in range(offsets[i + 1] - k0):
             nb[k0 + c] = capped[i, c]
-
-
-@njit(parallel=True, cache=True)
-def contacts_first(x, rad, xs, rads, offsets, nb):
-    """Put each row's entries in contact at this build first, the open ones after, each part
-    in scan order.
-
-    The force kernel's ``if in contact`` branch then sees, per particle, the contacts first and
-    the open entries after (a pattern that persists between rebuilds), instead of an order the
-    branch predictor cannot learn. Measured: a full insertion sort by surface gap took the dense
-    settled 50k bed (k_c = 0, 1 thread) from 8.3e6 to 9.2e6 particle-steps/s; this branch-free
-    two-sided partition gives the kernel the same pattern (force kernel on the L = 40 d cell
-    93 ns per particle both ways, min of 7) for a quarter of the cost (10k falling lattice,
-    1 thread: 0.92 -> 0.26 ms per rebuild).
-    """
-    n = x.shape[0]
-    tmp = np.empty_like(nb)
-    for i in prange(n):
-        k0 = offsets[i]
-        lo = k0
-        hi = offsets[i + 1] - 1
-        for k in range(k0, offsets[i + 1]):
-            j = nb[k]
-            touch = int(_near(x, i, xs, j, rad[i] + rads[j]))
-            tmp[lo if touch else hi] = j
-            lo += touch
-            hi -= 1 - touch
-        for k in range(k0, lo):
-            nb[k] = tmp[k]
-        k1 = offsets[i + 1]
-        for m in range(k1 - lo):  # the open ones were stored from the end: keep scan order
-            nb[lo + m] = tmp[k1 - 1 - m]
 
 
 @njit(parallel=True, cache=True)
