@@ -63,10 +63,10 @@ _DX, _RI, _RJ, _MI, _MJ, _VR, _WI, _WJ, _H0 = 0, 3, 4, 5, 6, 7, 10, 13, 16
 _F, _TI, _TJ, _H, _DELTA, _FN = 19, 22, 25, 28, 31, 32
 #: rows of the float scratch block of one batch
 N_SCRATCH = 33
-# rows of the integer block (``sci[slot]``): i, j, list entry k of each contact; entry flags
-_I, _J, _K, _FLAG = 0, 1, 2, 3
+# rows of the integer block (``sci[slot]``): i, j, list entry k of each contact
+_I, _J, _K = 0, 1, 2
 #: rows of the integer scratch block of one batch
-N_SCRATCH_INT = 4
+N_SCRATCH_INT = 3
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -118,25 +118,31 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
     """The contacts of list entries [k0, k1) (entry k pairs particle ``rows[k]`` with
     ``nb[k]``), in batches of ``BATCH`` entries.
 
-    Each batch: (1) distance test of every entry (flags in ``si[_FLAG]``); (2) the contacts'
-    entry numbers compacted (branch-free); (3) their state copied into the scratch block ``s``
-    and the batch's springs (and records) zeroed, so that entries not in contact end with a
-    zero spring; (4) the contact law of the whole batch as SIMD code (:func:`_batch_law`);
-    (5) the results added to i (and subtracted from j, or nothing for a frozen partner: the
-    same value, so Newton's third law holds bitwise) in entry order, springs written back.
-    The partners are ``xs, vs, ws, rads, masss`` (``vs, ws, masss`` unused when ``frozen``).
+    Each batch: (1) distance test of every entry, (2) in the same loop, the contacts' entry
+    numbers compacted (branch-free: every entry is stored, the count advances for a contact);
+    (3) their state copied into the scratch block ``s`` and the batch's springs (and records)
+    zeroed, so that entries not in contact end with a zero spring; (4) the contact law of the
+    whole batch as SIMD code (:func:`_batch_law`); (5) the results added to i (and subtracted
+    from j, or nothing for a frozen partner: the same value, so Newton's third law holds
+    bitwise) in entry order, springs written back. The partners are ``xs, vs, ws, rads,
+    masss`` (``vs, ws, masss`` unused when ``frozen``).
 
-    Measured on the flowing L = 40 d cell (force kernel alone, 1 thread, alternating with the
-    row-by-row scalar kernel it replaced, which evaluated each contact as its entry was met):
-    86-89 -> 60-63 ns per particle-step (-30 %). Of the 60 ns, 42 ns are steps (1)-(2)
-    and the frozen list, ~10 ns the copy (3), 12 ns the law (4) and 13 ns the scatter (5).
+    Measured (1 thread, alternating with the row-by-row scalar kernel it replaced, which
+    evaluated each contact as its entry was met, branching on contact and on sliding):
+    force kernel alone on the flowing L = 40 d cell 86-89 -> 64.6-65.5 ns per particle-step;
+    on a settled bed, whose branches the scalar kernel predicted well, 80 -> 72.7 ns (10k
+    SJKR bed of ``benchmarks/step_cost.py``). With (1) and (2) as two loops the falling 10k
+    lattice (no contacts) lost 10-15 %; fused, it runs as before (3.1-3.2e7 particle-steps/s).
+    Tried: gathering row by row as entries are met (76-78 ns against 60-62 for the batch
+    test first, prototype); copying every entry's spring in loop (1) instead of the contacts'
+    in (3) (falling lattice 2.7e7 against 3.0-3.2e7).
     """
     ystar, gstar, mu, kc = coef[P_YSTAR], coef[P_GSTAR], coef[P_MU], coef[P_KC]
     cn, ct = coef[P_GN], coef[P_GT]
-    flag = si[_FLAG]
     for kb in range(k0, k1, BATCH):
         ke = min(kb + BATCH, k1)
-        # (1) distance tests
+        # (1) distance tests, (2) the contacts' entries compacted (branch-free)
+        cnt = 0
         for q0 in range(kb, ke):
             q = np.uint64(q0)
             i = np.uint64(rows[q])
@@ -145,12 +151,8 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
             dy = x[i, 1] - xs[j, 1]
             dz = x[i, 2] - xs[j, 2]
             cut = rad[i] + rads[j]
-            flag[q0 - kb] = dx * dx + dy * dy + dz * dz < cut * cut
-        # (2) compaction
-        cnt = 0
-        for q in range(ke - kb):
-            si[_K, cnt] = kb + q
-            cnt += flag[q]
+            si[_K, cnt] = q0
+            cnt += int(dx * dx + dy * dy + dz * dz < cut * cut)
         # (3) gather
         for c0 in range(cnt):
             c = np.uint64(c0)
@@ -200,10 +202,9 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
                     t[j, a] += s[(_TJ + a) * BATCH + c]
             if track:
                 o = s[_DELTA * BATCH + c] / (s[_RI * BATCH + c] + s[_RJ * BATCH + c])
-                if o > ovl[i]:
-                    ovl[i] = o
-                if not frozen and o > ovl[j]:
-                    ovl[j] = o
+                ovl[i] = max(ovl[i], o)
+                if not frozen:
+                    ovl[j] = max(ovl[j], o)
             if record:
                 fx = s[_F * BATCH + c]
                 fy = s[(_F + 1) * BATCH + c]
