@@ -250,7 +250,9 @@ class Simulation:
         self.rowf = entry_rows(self.offf)
         self.roww = entry_rows(self.offw)
 
-    def _forces(self, record=False):
+    def _forces(self, record=False, track=True):
+        """Forces and torques; ``record`` the contact table, ``track`` the overlaps the guard
+        reads (``ovl`` is stale without it)."""
         if record:
             if self._recf.shape[0] != self.nbf.size:
                 self._recf = np.zeros((self.nbf.size, 3), FLOAT)
@@ -259,17 +261,22 @@ class Simulation:
         compute_forces(self.n_free, self.x, self.v, self.w, self.radius, self.mass, self.f,
                        self.t, self.ovl, self.xw, self.radw, self.offf, self.nbf, self.rowf,
                        self.histf, self.offw, self.nbw, self.roww, self.histw, self.units,
-                       self.pff, self.pfw, self.g[0], self.g[1], self.g[2], self.dt, record, True,
+                       self.pff, self.pfw, self.g[0], self.g[1], self.g[2], self.dt, record, track,
                        self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC,
                        self._scr, self._sci)
 
     def _finish_step(self, status, record=False):
-        """Complete a step stopped after its drift: rebuild (or raise), forces, half kick."""
+        """Complete a step stopped after its drift: rebuild (or raise), forces, half kick.
+
+        Overlaps are tracked where the guard reads them, after a rebuild and at the recorded
+        last step of a run block, as in the compiled time loop (``advance``); the step-by-step
+        path of the measurement switches tracked them every step, which cost the L = 40 d
+        cell ~15 ns per particle-step more than the switched-off measure itself."""
         if status == STATUS_STEP_GUARD:
             self._step_guard()
         if status == STATUS_REBUILD:
             self._rebuild()
-        self._forces(record)
+        self._forces(record, track=record or status == STATUS_REBUILD)
         if status == STATUS_REBUILD:
             self._guard(finite=False)  # the fresh overlaps; positions were checked by _rebuild
         final_integrate(self.n_free, self.v, self.w, self.f, self.t, self.radius, self.mass,
