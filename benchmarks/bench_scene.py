@@ -21,6 +21,10 @@ from tpmsflow import params  # noqa: E402
 
 VARIANTS = {
     "as shipped": {},
+    # the shipped physics stepped one step at a time from Python, as the two measurement
+    # switches below are (the engine runs them so): the baseline that separates what a switched
+    # off measure costs from what the Python stepping costs
+    "as shipped, stepped from Python": {"stepped": True},
     "shell integrated": {"integrate_frozen": True},
     "shell-shell pairs evaluated": {"frozen_pairs": True},
     "evacuated kept": {"remove_outside": False},
@@ -32,6 +36,7 @@ def main(argv=None):
     add_cell_arguments(ap)
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    # (the default runs them all; "evacuated kept" alone takes > 20 min on the L = 40 d cell)
     args = ap.parse_args(argv)
     sim, L = cell_simulation(args.cell)
     steps = int(round(args.t_star * params.time_scale(L) / params.DT))
@@ -41,10 +46,13 @@ def main(argv=None):
     print("|---|---|---|---|---|---|")
     base = None
     for name in args.variants:
-        opts = VARIANTS[name]
+        opts = dict(VARIANTS[name])
+        stepped = opts.pop("stepped", False)
         walls = []
         for _ in range(args.repeats):
             sim, _ = cell_simulation(args.cell, args.kc, args.threads, args.skin_over_d, **opts)
+            if stepped:
+                sim._advance = lambda n, s=sim: [s._one_step(record=(k == n - 1)) for k in range(n)]
             sim.run(10)  # compiled, first lists built
             t0 = time.perf_counter()
             sim.run(steps - 10, every=1000, callback=lambda s: None)
