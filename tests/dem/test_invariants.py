@@ -336,7 +336,8 @@ def test_batched_force_kernel_equals_entry_by_entry_reference():
     delta, fn = sim._recf[~open_f, 0], sim._recf[~open_f, 1]
     r = 2 * r0 - delta
     fn_hd = fn + 35e3 * np.pi * (r0**2 - (r / 2) ** 2)
-    kt_h = 8 * sim.pff[P_GSTAR] * np.sqrt(0.5 * r0 * delta) * np.linalg.norm(sim.histf[~open_f], axis=1)
+    kt = 8 * sim.pff[P_GSTAR] * np.sqrt(0.5 * r0 * delta)
+    kt_h = kt * np.linalg.norm(sim.histf[~open_f], axis=1)
     ratio = kt_h / (sim.pff[P_MU] * np.abs(fn_hd))
     assert np.all(ratio < 1 + 1e-6)
     assert np.sum(ratio > 1 - 1e-6) > 10 and np.sum(ratio < 0.9) > 10
