@@ -41,5 +41,7 @@ STATUS_STEP_GUARD = 2
 #: gathered into a scratch block, their contact law evaluated as SIMD code, and the results
 #: added to the particles (see integrate._list_forces). Measured on the flowing L = 40 d cell
 #: (force kernel alone, 1 thread): 32 -> 63.4, 64 -> 60.4, 128 -> 63.4, 256 -> 68.8 ns per
-#: particle (the scratch of 64 contacts stays in L1)
+#: particle (the scratch of 64 contacts stays in L1). Numba's on-disk cache of the kernels does
+#: not see an edit here: touch integrate.py after changing it (compute_forces refuses scratch
+#: of another size than the compiled one rather than write past it)
 BATCH = 64
