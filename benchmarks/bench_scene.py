@@ -52,7 +52,7 @@ def main(argv=None):
         for _ in range(args.repeats):
             sim, _ = cell_simulation(args.cell, args.kc, args.threads, args.skin_over_d, **opts)
             if stepped:
-                sim._advance = lambda n, s=sim: [s._one_step(record=(k == n - 1)) for k in range(n)]
+                sim._advance = sim._advance_stepped  # this instance only
             sim.run(10)  # compiled, first lists built
             t0 = time.perf_counter()
             sim.run(steps - 10, every=1000, callback=lambda s: None)

@@ -23,6 +23,7 @@ from numba import njit, prange
 from .constants import (BATCH, N_CHUNKS, NO_EXIT, STATUS_DONE, STATUS_REBUILD,
                         STATUS_STEP_GUARD)
 from .contact import P_GN, P_GSTAR, P_GT, P_KC, P_MU, P_YSTAR, pair_force
+from .neighbors import _near
 
 
 @njit(cache=True)
@@ -147,12 +148,8 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
             q = np.uint64(q0)
             i = np.uint64(rows[q])
             j = np.uint64(nb[q])
-            dx = x[i, 0] - xs[j, 0]
-            dy = x[i, 1] - xs[j, 1]
-            dz = x[i, 2] - xs[j, 2]
-            cut = rad[i] + rads[j]
             si[_K, cnt] = q0
-            cnt += int(dx * dx + dy * dy + dz * dz < cut * cut)
+            cnt += int(_near(x, i, xs, j, rad[i] + rads[j]))
         # (3) gather
         for c0 in range(cnt):
             c = np.uint64(c0)

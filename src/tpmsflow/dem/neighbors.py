@@ -123,7 +123,9 @@ def _cell_xyz(xi, lo, h, nc):
 
 @njit(inline="always")
 def _near(x, i, xs, j, cut):
-    """|x_i - xs_j| < cut, compared squared."""
+    """|x_i - xs_j| < cut, compared squared (also the force kernel's contact test,
+    ``integrate._list_forces``: after editing it, touch integrate.py, whose on-disk cache
+    does not see this file)."""
     dx = x[i, 0] - xs[j, 0]
     dy = x[i, 1] - xs[j, 1]
     dz = x[i, 2] - xs[j, 2]

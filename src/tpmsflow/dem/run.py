@@ -289,9 +289,9 @@ class Simulation:
             "f": np.zeros((nw, 3)), "t": np.zeros((nw, 3)), "ovl": np.zeros(nw),
             "mass": np.full(nw, float(self.mass[0]) if self.n_free else 1.0),
             "exit_step": np.full(nw, NO_EXIT, INDEX), "exit_face": np.full(nw, -1, np.int8),
-            "off0": np.zeros(nw + 1, INDEX), "nb0": np.zeros(0, NBR), "h0": np.zeros((0, 3)),
+            "off0": np.zeros(nw + 1, INDEX), "nb0": np.zeros(0, NBR), "rows0": np.zeros(0, NBR),
+            "h0": np.zeros((0, 3)),
         }
-        self._aw["rows0"] = self._aw["nb0"]
         if self.frozen_pairs:
             off, nb = build_list(self.xw, self.radw, self.xw, self.radw, self._startw, self.grid,
                                  self.skin, True)
@@ -327,14 +327,21 @@ class Simulation:
         self._finish_step(status, record)
         self.particle_steps += n
 
+    def _advance_stepped(self, nsteps):
+        """nsteps whole steps one at a time from Python (the measurement switches' path; also
+        timed alone by ``benchmarks/bench_scene.py`` as their baseline)."""
+        ablate = self.integrate_frozen or self.frozen_pairs
+        for k in range(nsteps):
+            self._one_step(record=(k == nsteps - 1))
+            if ablate:
+                self._ablation_step()
+
     def _advance(self, nsteps):
         """nsteps whole steps; the last one records the contact table."""
         guard2 = (0.5 * self.skin) ** 2
         done = 0
         if self.integrate_frozen or self.frozen_pairs:  # measurement path: step by step
-            for k in range(nsteps):
-                self._one_step(record=(k == nsteps - 1))
-                self._ablation_step()
+            self._advance_stepped(nsteps)
             return
         while done < nsteps - 1:
             n = self.n_free
