@@ -31,6 +31,22 @@ VARIANTS = {
 }
 
 
+def _progress(name, t0, steps, L, every_s=60.0):
+    """Callback printing to stderr, at most once a minute, how far a variant has got (t*,
+    wall [s], free particles in the computation): an unfinished run still says where it was."""
+    last = [time.perf_counter()]
+
+    def report(sim):
+        now = time.perf_counter()
+        if now - last[0] >= every_s:
+            last[0] = now
+            print(f"#   {name}: step {sim.step} of {steps} (t* = "
+                  f"{sim.step * params.DT / params.time_scale(L):.3f}), {now - t0:.0f} s, "
+                  f"{sim.n_free} free particles computed", file=sys.stderr, flush=True)
+
+    return report
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     add_cell_arguments(ap)
@@ -55,7 +71,7 @@ def main(argv=None):
                 sim._advance = sim._advance_stepped  # this instance only
             sim.run(10)  # compiled, first lists built
             t0 = time.perf_counter()
-            sim.run(steps - 10, every=1000, callback=lambda s: None)
+            sim.run(steps - 10, every=1000, callback=_progress(name, t0, steps, L))
             walls.append(time.perf_counter() - t0)
         w = float(np.median(walls))
         base = base or w

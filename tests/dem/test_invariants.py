@@ -236,6 +236,46 @@ def test_bitwise_identical_one_and_two_threads():
         assert np.array_equal(a, b)
 
 
+def test_force_units_race_free():
+    """The force kernel runs units of one parity in parallel: every half-list pair of a row
+    in unit u must join a particle of unit u or u + 1, so that units two apart never write
+    the same particle (on a dense bed, whose rows reach into the next unit)."""
+    st, lo, hi = dense_pack(2000)
+    sim = Simulation(st, lo, hi, Material(cohesion=35e3), dt=1e-6)
+    sim.run(400)
+    u = sim.units
+    assert u[0] == 0 and u[-1] == sim.n_free and np.all(np.diff(u) >= 0)
+    assert np.count_nonzero(np.diff(u)) >= 8
+    unit_of = np.searchsorted(u, np.arange(sim.n_free), side="right") - 1
+    rows = np.repeat(np.arange(sim.n_free), np.diff(sim.offf))
+    du = unit_of[sim.nbf] - unit_of[rows]
+    assert du.min() >= 0 and du.max() <= 1 and np.any(du == 1)
+
+
+def test_force_units_balance_cost_not_count():
+    """Units are split at the layer start nearest to each equal share of the *work*
+    (particles + list entries), not of the particle count: 100 layers of random size, the
+    entries per particle twice as many in the upper half; every unit holds >= 1 layer, every
+    bound lies within half the costliest layer of its share, and the lower units hold more
+    particles than the upper ones."""
+    from tpmsflow.dem.neighbors import layer_units
+    rng = np.random.default_rng(3)
+    nz, m = 100, 16
+    per_layer = rng.integers(50, 150, nz)
+    start = np.concatenate([[0], np.cumsum(per_layer)]).astype(np.int64)  # 1 cell per layer
+    n = int(start[-1])
+    w = np.where(np.arange(n) < start[nz // 2], 5, 10)  # work per particle
+    cost = np.concatenate([[0], np.cumsum(w)]).astype(np.int64)
+    b = layer_units(start, np.array([1, 1, nz], np.int64), m, cost)
+    assert b.size == m + 1 and b[0] == 0 and b[-1] == n
+    assert np.all(np.isin(b, start)) and np.all(np.diff(b) > 0)
+    layer_cost = np.diff(cost[start])
+    target = cost[-1] * np.arange(1, m) // m
+    assert np.all(np.abs(cost[b[1:-1]] - target) <= 0.5 * layer_cost.max())
+    count = np.diff(b)
+    assert count[: m // 2 - 1].mean() > 1.5 * count[m // 2 + 1:].mean()
+
+
 @pytest.mark.parametrize("cap", ["last build", "overflowing"])
 def test_rebuilt_lists_exact(monkeypatch, cap):
     """Lists rebuilt on a dense settling bed equal brute force, both through the one-scan

@@ -27,10 +27,13 @@ DEFAULT_MAX_OVERLAP = 0.15
 #: so that the reduction does not depend on how many threads run it
 N_CHUNKS = 64
 
-#: number of z-layer units of the half-list force kernel (fewer when the grid has fewer
+#: most z-layer units of the half-list force kernel (one layer each when the grid has fewer
 #: layers); fixed, not the thread count, so that the summation order does not depend on it.
-#: Even units run in parallel, then odd ones: 16 units = 8 per phase, 4 per thread on 2 threads
-N_UNITS = 16
+#: Even units run in parallel, then odd ones, each phase's units dealt to the threads in
+#: groups of about equal work (integrate._unit_forces). Measured on the 10k falling lattice
+#: (35 layers, 1-3 per unit at 16), force kernel alone, 1 / 2 threads, 12 alternating rounds:
+#: 16 units 1.71-1.72x, 32 units 1.77-1.79x, 64 (one layer each) 1.77-1.80x
+N_UNITS = 64
 
 #: status codes returned by the numba time loop
 STATUS_DONE = 0

@@ -211,13 +211,33 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
                 rec[k, 2] = math.sqrt(fx * fx + fy * fy + fz * fz)
 
 
+@njit(inline="always")
+def _unit_cost(u, units, offf, offw):
+    """Work of unit u for the split among threads: particles plus list entries."""
+    b0 = units[u]
+    b1 = units[u + 1]
+    return (b1 - b0) + (offf[b1] - offf[b0]) + (offw[b1] - offw[b0])
+
+
 @njit(parallel=True, cache=True)
 def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf,
                  histf, offw, nbw, roww, histw, pff, pfw, dt, record, track, recf, recw,
                  scr, sci):
-    """Contacts of the units of one parity (``phase``): units 2u + phase run in parallel,
-    each with its own scratch blocks ``scr[u // 2]``, ``sci[u // 2]``; a unit's rows are
-    contiguous, so its free-free and its free-frozen entries are two entry ranges.
+    """Contacts of the units of one parity (``phase``): units 2u + phase never write the same
+    particle, so they run in parallel; a unit's rows are contiguous, so its free-free and its
+    free-frozen entries are two entry ranges.
+
+    The phase's units are dealt to ``G`` = min(scratch slots, units) groups of consecutive
+    units with about equal work (particles + entries: :func:`_unit_cost`), one group per
+    thread (the caller gives one slot per thread: :func:`scratch`; Numba's
+    ``get_num_threads()`` here would stop the kernels from being cached), each with its own
+    scratch blocks ``scr[g]``, ``sci[g]``. Which thread evaluates a unit changes neither what
+    it adds nor the order: each unit's sums are those of its own entries in entry order, and
+    units of a phase write disjoint particles, so the result is the same bitwise for any
+    thread count. On the 10k falling lattice of ``compare_peers.py``, Numba's static split of
+    the old 16 units (8 per phase, 4 to each of 2 threads; 1-3 layers of 338 particles each)
+    left one thread 13 % more work than the mean in one phase; see ``N_UNITS`` for the
+    measured scaling.
 
     Measured on the dense settled 50k bed (k_c = 0, 1 thread, this kernel alone, quiet VM),
     in the row-by-row kernel before the batches: row indices as unsigned integers
@@ -226,15 +246,29 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nb
     Both are kept in :func:`_list_forces`.
     """
     nu = units.shape[0] - 1
-    for uu in prange((nu - phase + 1) // 2):
-        u = 2 * uu + phase
-        s = scr[uu]
-        si = sci[uu]
-        _list_forces(offf[units[u]], offf[units[u + 1]], rowf, nbf, histf, recf, x, v, w, rad,
-                     mass, x, v, w, rad, mass, f, t, ovl, s, si, pff, dt, record, track, False)
-        _list_forces(offw[units[u]], offw[units[u + 1]], roww, nbw, histw, recw, x, v, w, rad,
-                     mass, xw, v, w, radw, mass, f, t, ovl, s, si, pfw, dt, record, track,
-                     True)
+    nph = (nu - phase + 1) // 2
+    ng = min(scr.shape[0], nph)
+    total = 0
+    for uu in range(nph):
+        total += _unit_cost(2 * uu + phase, units, offf, offw)
+    for g in prange(ng):
+        s = scr[g]
+        si = sci[g]
+        done = 0  # work of the phase's units before uu
+        for uu in range(nph):
+            u = 2 * uu + phase
+            c = _unit_cost(u, units, offf, offw)
+            # unit uu goes to the group in which the middle of its work falls
+            grp = min((ng * (2 * done + c)) // (2 * total), ng - 1) if total > 0 else 0
+            done += c
+            if grp != g:
+                continue
+            _list_forces(offf[units[u]], offf[units[u + 1]], rowf, nbf, histf, recf, x, v, w,
+                         rad, mass, x, v, w, rad, mass, f, t, ovl, s, si, pff, dt, record,
+                         track, False)
+            _list_forces(offw[units[u]], offw[units[u + 1]], roww, nbw, histw, recw, x, v, w,
+                         rad, mass, xw, v, w, radw, mass, f, t, ovl, s, si, pfw, dt, record,
+                         track, True)
 
 
 @njit(cache=True)
@@ -254,8 +288,8 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     When ``record`` is true, ``recf[k]``/``recw[k]`` get (delta [m], normal force [N], |F| [N])
     of list entry k (delta = 0 for entries not in contact). ``rowf``/``roww``: the row (free
     particle) of each list entry (:func:`~tpmsflow.dem.neighbors.entry_rows`); ``scr``,
-    ``sci``: scratch blocks, (>= units/2, N_SCRATCH * BATCH) float and
-    (>= units/2, N_SCRATCH_INT, BATCH) int64 (:func:`scratch`).
+    ``sci``: scratch blocks, (slots, N_SCRATCH * BATCH) float and (slots, N_SCRATCH_INT, BATCH)
+    int64, one slot per thread that may run the kernel (:func:`scratch`).
 
     Measured (dense settled 50k bed, k_c = 0, 1 thread, quiet VM): the half list with unit
     phases replaced a full list evaluated from both sides: forces 222 -> 134 ns per
@@ -267,7 +301,7 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     # BATCH is compiled into the kernels: scratch of another size (a stale on-disk cache after
     # an edit of constants.py) must not be written past its end
     if (sci.shape[2] != BATCH or sci.shape[1] != N_SCRATCH_INT
-            or scr.shape[1] != N_SCRATCH * BATCH or sci.shape[0] < units.shape[0] // 2
+            or scr.shape[1] != N_SCRATCH * BATCH or sci.shape[0] < 1
             or scr.shape[0] != sci.shape[0]):
         raise ValueError("force-kernel scratch does not match the compiled BATCH/units")
     if init:
@@ -278,10 +312,11 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
                      scr, sci)
 
 
-def scratch(n_units):
-    """Scratch blocks of the force kernel for up to ``n_units`` units (one per unit of a
-    phase; zeroed, so that no stale non-finite value ever enters the SIMD law)."""
-    slots = (n_units + 1) // 2
+def scratch(slots):
+    """Scratch blocks of the force kernel for up to ``slots`` threads (one per thread: the
+    kernel runs on at most that many; zeroed, so that no stale non-finite value ever enters
+    the SIMD law)."""
+    slots = max(int(slots), 1)
     return (np.zeros((slots, N_SCRATCH * BATCH)), np.zeros((slots, N_SCRATCH_INT, BATCH),
                                                              np.int64))
 

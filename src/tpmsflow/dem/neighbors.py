@@ -9,7 +9,8 @@ The half list is paired with a split of the sorted particles into *units* of who
 cells (:func:`layer_units`): a pair of unit u joins particles of unit u or the first layer of
 unit u + 1, so units of equal parity never write the same particle and the force kernel runs
 even units in parallel, then odd ones, race-free and with a summation order that does not depend
-on the number of threads.
+on the number of threads. The units are split by work (particles + list entries,
+:func:`entry_cost`), not by particle count.
 
 The grid covers the box plus a margin; particles outside it are clamped into the edge cells,
 which is safe because clamping never increases the index distance between two particles.
@@ -90,23 +91,40 @@ def counting_sort(cells, keep, ncell):
 
 
 @njit(parallel=True, cache=True)
-def gather_rows(order, a):
-    """``a[order]`` for a 2-D array, in parallel (numpy's fancy indexing is serial; the
+def gather_rows(order, a, out):
+    """``out[:] = a[order]`` for a 2-D array, in parallel (numpy's fancy indexing is serial; the
     rebuild permutes 11 state arrays: 10k falling lattice, rebuild 5.2 -> 4.9 ms on 1 thread,
-    3.3 -> 3.0 ms on 2)."""
-    out = np.empty((order.shape[0], a.shape[1]), a.dtype)
+    3.3 -> 3.0 ms on 2). ``out`` comes from the caller: see :func:`permuted`."""
     for k in prange(order.shape[0]):
         for c in range(a.shape[1]):
             out[k, c] = a[order[k], c]
-    return out
 
 
 @njit(parallel=True, cache=True)
-def gather(order, a):
-    """``a[order]`` for a 1-D array, in parallel."""
-    out = np.empty(order.shape[0], a.dtype)
+def gather(order, a, out):
+    """``out[:] = a[order]`` for a 1-D array, in parallel."""
     for k in prange(order.shape[0]):
         out[k] = a[order[k]]
+
+
+def permuted(order, a):
+    """``a[order]`` (1-D or 2-D) by the parallel gathers, into an array numpy allocates.
+
+    numpy asks the kernel for transparent huge pages (``madvise(MADV_HUGEPAGE)``) on every
+    allocation of >= 4 MiB; arrays allocated inside compiled code (Numba's allocator) get
+    4 KiB pages, unless the system enables huge pages for all memory. The state arrays are
+    where the force kernel's partners are read, in a window of ~two z-layers of cells that at
+    10^6 particles spans several MB: with 4 KiB pages each partner row risks a TLB miss.
+    Measured (``benchmarks/step_cost.py``, 1 thread, SJKR bed, 10^6 particles, the engine's
+    state arrays from Numba's allocator): 113-120 ns per particle-step with huge pages
+    on request only (the default of Debian/Ubuntu kernels), 104-108 ns with huge pages for
+    all memory; 10k unchanged (87-90 ns).
+    """
+    out = np.empty((order.shape[0],) + a.shape[1:], a.dtype)
+    if a.ndim == 2:
+        gather_rows(order, a, out)
+    else:
+        gather(order, a, out)
     return out
 
 
@@ -224,25 +242,32 @@ def compact_rows(capped, offsets, nb):
 
 
 @njit(parallel=True, cache=True)
-def entry_rows(offsets):
-    """The row of every entry of a CSR list: ``rows[k] = i`` for k in [offsets[i],
-    offsets[i + 1]) (what lets the force kernel walk a unit's entries as one flat range)."""
+def _fill_entry_rows(offsets, rows):
     n = offsets.shape[0] - 1
-    rows = np.empty(offsets[n], NBR)
     for i in prange(n):
         for k in range(offsets[i], offsets[i + 1]):
             rows[k] = i
+
+
+def entry_rows(offsets):
+    """The row of every entry of a CSR list: ``rows[k] = i`` for k in [offsets[i],
+    offsets[i + 1]) (what lets the force kernel walk a unit's entries as one flat range);
+    allocated by numpy, for its huge pages (see :func:`permuted`)."""
+    rows = np.empty(offsets[-1], NBR)
+    _fill_entry_rows(offsets, rows)
     return rows
 
 
 @njit(cache=True)
-def layer_units(start, nc, n_units):
+def layer_units(start, nc, n_units, cost):
     """Split the cell-sorted particles into at most ``n_units`` units of whole z-layers.
 
-    ``start`` is the cell range array of :func:`counting_sort`. Returns the particle index
-    bounds (m + 1,) of m units, each holding >= 1 layer (so that a half-list pair never skips
-    a unit), with about equal numbers of particles. The split depends only on the particles,
-    never on the thread count.
+    ``start`` is the cell range array of :func:`counting_sort`; ``cost`` (n + 1,) the running
+    cost of the sorted particles (``cost[k]``: of particles 0..k-1; e.g. k plus the list
+    entries of rows < k, see :func:`entry_cost`). Returns the particle index bounds (m + 1,) of
+    m units, each holding >= 1 layer (so that a half-list pair never skips a unit), each bound
+    at the layer start nearest to an equal share of the cost. The split depends only on the
+    particles and their lists, never on the thread count.
     """
     nz = nc[2]
     nxy = nc[0] * nc[1]
@@ -250,16 +275,26 @@ def layer_units(start, nc, n_units):
     n = start[-1]
     bounds = np.empty(m + 1, INDEX)
     bounds[0] = 0
-    layer = 0  # first layer of the next unit
+    layer = 0  # first layer of the current unit
     for u in range(1, m):
-        target = (n * u) // m
+        target = (cost[n] * u) // m
         lay = layer + 1  # >= 1 layer per unit
-        while lay < nz - (m - u) and start[lay * nxy] < target:
+        while lay < nz - (m - u) and cost[start[lay * nxy]] < target:
             lay += 1
+        # the nearer of the layer starts on either side of the target
+        if lay > layer + 1 and (target - cost[start[(lay - 1) * nxy]]
+                                < cost[start[lay * nxy]] - target):
+            lay -= 1
         layer = lay
         bounds[u] = start[layer * nxy]
     bounds[m] = n
     return bounds
+
+
+def entry_cost(offf, offw):
+    """Running cost of the force kernel over the sorted particles for :func:`layer_units`:
+    one per particle plus one per list entry (free-free and free-frozen), int64 (n + 1,)."""
+    return np.arange(offf.size, dtype=INDEX) + offf + offw
 
 
 @njit(parallel=True, cache=True)

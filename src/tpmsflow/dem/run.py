@@ -11,8 +11,8 @@ from .constants import (DEFAULT_MAX_OVERLAP, DEFAULT_SKIN_OVER_D, FACES, FLOAT, 
 from .contact import P_YSTAR, Material, pair_coefficients
 from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
                         initial_integrate, scratch)
-from .neighbors import (Grid, build_list, cell_of, counting_sort, entry_rows, gather,
-                        gather_rows, layer_units, remap_history)
+from .neighbors import (Grid, build_list, cell_of, counting_sort, entry_cost, entry_rows,
+                        layer_units, permuted, remap_history)
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
 from .state import State
 
@@ -143,7 +143,8 @@ class Simulation:
         cw = np.empty(self.xw.shape[0], INDEX)
         cell_of(self.xw, self.grid.lo, self.grid.h, self.grid.nc, cw)
         orderw, self._startw = counting_sort(cw, np.ones(cw.size, np.bool_), self._ncell)
-        self._unitsw = layer_units(self._startw, self.grid.nc, N_UNITS)
+        self._unitsw = layer_units(self._startw, self.grid.nc, N_UNITS,
+                                   np.arange(self.xw.shape[0] + 1, dtype=INDEX))
         self.xw = np.ascontiguousarray(self.xw[orderw])
         self.radw = np.ascontiguousarray(self.radw[orderw])
         self.pidw = np.ascontiguousarray(self.pidw[orderw])
@@ -158,7 +159,6 @@ class Simulation:
         self.nbw = np.zeros(0, NBR)
         self.histw = np.zeros((0, 3), FLOAT)
         self._recf = self._recw = _EMPTY_REC
-        self._scr, self._sci = scratch(N_UNITS)
         self._rebuild()
         self._forces(record=True)
         self._guard()  # refuses an initial state with overlaps above the limit
@@ -168,8 +168,14 @@ class Simulation:
 
     # ------------------------------------------------------------------ internals
     def _set_threads(self):
+        """Numba's thread count for this run, and one force-kernel scratch slot per thread
+        (the kernel deals each phase's units to as many groups as there are slots; the
+        result does not depend on it, see ``integrate._unit_forces``)."""
         if self.n_threads is not None:
             numba.set_num_threads(int(self.n_threads))
+        k = numba.get_num_threads()
+        if getattr(self, "_scr", None) is None or self._scr.shape[0] != k:
+            self._scr, self._sci = scratch(k)
 
     @property
     def n_free(self) -> int:
@@ -227,15 +233,14 @@ class Simulation:
         order, start = counting_sort(cells, keep, self._ncell)
         for name in ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face", "f",
                      "t", "ovl"):
-            arr = getattr(self, name)
-            setattr(self, name, gather_rows(order, arr) if arr.ndim == 2 else gather(order, arr))
+            setattr(self, name, permuted(order, getattr(self, name)))
         g = self.grid
         # one-scan builds bounded by the last build's longest rows (+ 50 %, + 4)
         offf, nbf = build_list(self.x, self.radius, self.x, self.radius, start, g, self.skin, True,
                                _row_cap(self.offf))
         offw, nbw = build_list(self.x, self.radius, self.xw, self.radw, self._startw, g,
                                self.skin, False, _row_cap(self.offw))
-        self.units = layer_units(start, g.nc, N_UNITS)
+        self.units = layer_units(start, g.nc, N_UNITS, entry_cost(offf, offw))
         histf = np.empty((nbf.size, 3), FLOAT)
         histw = np.empty((nbw.size, 3), FLOAT)
         remap_history(order, offf, nbf, self.offf, self.nbf, self.histf, True, histf)
@@ -505,7 +510,6 @@ class Simulation:
         sim._gone_step = [data["gone_step"]]
         sim._gone_face = [data["gone_face"]]
         sim._chunk_max = np.zeros((N_CHUNKS, 2), FLOAT)
-        sim._scr, sim._sci = scratch(N_UNITS)
         sim._entry_rows()
         sim.material = material
         sim.wall_material = wall_material
