@@ -115,10 +115,12 @@ def permuted(order, a):
     4 KiB pages, unless the system enables huge pages for all memory. The state arrays are
     where the force kernel's partners are read, in a window of ~two z-layers of cells that at
     10^6 particles spans several MB: with 4 KiB pages each partner row risks a TLB miss.
-    Measured (``benchmarks/step_cost.py``, 1 thread, SJKR bed, 10^6 particles, the engine's
-    state arrays from Numba's allocator): 113-120 ns per particle-step with huge pages
-    on request only (the default of Debian/Ubuntu kernels), 104-108 ns with huge pages for
-    all memory; 10k unchanged (87-90 ns).
+    Measured on the 10^6 SJKR bed of ``benchmarks/step_cost.py`` (1 thread): the force kernel
+    alone 93.3 -> 90.8 ns per particle with the same state in numpy- instead of
+    Numba-allocated arrays (one process, alternating); whole runs within the day's noise.
+    For scale, the system setting: with the state from Numba's allocator, huge pages on
+    request only (THP ``madvise``, the default of Debian/Ubuntu kernels) gave 112-120 ns per
+    particle-step and huge pages for all memory (``always``) 102-109 ns; 10k 86-91 either way.
     """
     out = np.empty((order.shape[0],) + a.shape[1:], a.dtype)
     if a.ndim == 2:
