@@ -23,7 +23,7 @@ from numba import njit, prange
 from .constants import (BATCH, N_CHUNKS, NO_EXIT, STATUS_DONE, STATUS_REBUILD,
                         STATUS_STEP_GUARD)
 from .contact import P_GN, P_GSTAR, P_GT, P_KC, P_MU, P_YSTAR, pair_force
-from .neighbors import _near
+from .neighbors import _near, work_before
 
 
 @njit(cache=True)
@@ -213,10 +213,8 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
 
 @njit(inline="always")
 def _unit_cost(u, units, offf, offw):
-    """Work of unit u for the split among threads: particles plus list entries."""
-    b0 = units[u]
-    b1 = units[u + 1]
-    return (b1 - b0) + (offf[b1] - offf[b0]) + (offw[b1] - offw[b0])
+    """Work of unit u for the split among threads (the measure the units balance)."""
+    return work_before(units[u + 1], offf, offw) - work_before(units[u], offf, offw)
 
 
 @njit(parallel=True, cache=True)

@@ -293,10 +293,22 @@ def layer_units(start, nc, n_units, cost):
     return bounds
 
 
+@njit(inline="always")
+def work_before(k, offf, offw):
+    """Work of the force kernel on the sorted particles 0..k-1: one per particle plus one per
+    list entry, free-free and free-frozen (what the units and the threads' groups balance;
+    ``integrate._unit_forces`` calls it too: touch integrate.py after editing it)."""
+    return k + offf[k] + offw[k]
+
+
+@njit(cache=True)
 def entry_cost(offf, offw):
-    """Running cost of the force kernel over the sorted particles for :func:`layer_units`:
-    one per particle plus one per list entry (free-free and free-frozen), int64 (n + 1,)."""
-    return np.arange(offf.size, dtype=INDEX) + offf + offw
+    """``work_before`` of every k in 0..n, int64 (n + 1,): the running cost that
+    :func:`layer_units` splits."""
+    out = np.empty(offf.shape[0], INDEX)
+    for k in range(offf.shape[0]):
+        out[k] = work_before(k, offf, offw)
+    return out
 
 
 @njit(parallel=True, cache=True)
