@@ -41,7 +41,7 @@ def _progress(name, t0, steps, L, every_s=60.0):
         if now - last[0] >= every_s:
             last[0] = now
             print(f"#   {name}: step {sim.step} of {steps} (t* = "
-                  f"{sim.step * params.DT / params.time_scale(L):.3f}), {now - t0:.0f} s, "
+                  f"{sim.time / params.time_scale(L):.3f}), {now - t0:.0f} s, "
                   f"{sim.n_free} free particles computed", file=sys.stderr, flush=True)
 
     return report

@@ -117,10 +117,9 @@ def permuted(order, a):
     10^6 particles spans several MB: with 4 KiB pages each partner row risks a TLB miss.
     Measured on the 10^6 SJKR bed of ``benchmarks/step_cost.py`` (1 thread): the force kernel
     alone 93.3 -> 90.8 ns per particle with the same state in numpy- instead of
-    Numba-allocated arrays (one process, alternating); whole runs within the day's noise.
-    For scale, the system setting: with the state from Numba's allocator, huge pages on
-    request only (THP ``madvise``, the default of Debian/Ubuntu kernels) gave 112-120 ns per
-    particle-step and huge pages for all memory (``always``) 102-109 ns; 10k 86-91 either way.
+    Numba-allocated arrays (one process, alternating); whole runs within the day's noise, and
+    with these arrays no system THP setting stands apart any more (benchmarks/README.md,
+    "Engine changes of 2026-12-16").
     """
     out = np.empty((order.shape[0],) + a.shape[1:], a.dtype)
     if a.ndim == 2:
