@@ -319,11 +319,26 @@ def scratch(slots):
                                                              np.int64))
 
 
+def kick_factors(mass, rad, dt):
+    """The kick factors (dt/2m [s kg-1], dt/2I [s kg-1 m-2]) of each particle, I = 0.4 m r^2
+    (solid sphere): what the kicks multiply the force and the torque by.
+
+    Computed once per neighbour rebuild (mass and radius only change order there) instead of
+    two divisions per particle and half kick: the same expressions in the same order, so the
+    kicks are bitwise the same. Measured (drift pass alone, 10k falling lattice of
+    ``compare_peers.py``, 1 thread, 15 alternating rounds): 10.9 -> 9.1 ns per particle.
+    """
+    half = 0.5 * dt
+    return half / mass, half / (0.4 * mass * rad * rad)
+
+
 @njit(parallel=True, cache=True, error_model="numpy")
-def initial_integrate(n, x, v, w, f, t, rad, mass, x0, dt, step, lo, hi,
+def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
                       exit_step, exit_face, chunk_max, kick_first=False, init=False,
                       gx=0.0, gy=0.0, gz=0.0):
     """Half kick + drift; flags free particles whose centre left the box [lo, hi].
+
+    ``hm``, ``hr``: the kick factors dt/2m, dt/2I of each particle (:func:`kick_factors`).
 
     ``kick_first``: first apply the previous step's final half kick (same forces), i.e. the
     work of :func:`final_integrate` fused into this pass with the same operations in the same
@@ -339,22 +354,21 @@ def initial_integrate(n, x, v, w, f, t, rad, mass, x0, dt, step, lo, hi,
     lattice of ``compare_peers.py``, 1 core: 3.07e7 -> 3.21e7 particle-steps/s, 2 cores within
     noise).
     """
-    half = 0.5 * dt
     size = (n + N_CHUNKS - 1) // N_CHUNKS
     for c in prange(N_CHUNKS):
         dmax = 0.0
         smax = 0.0
         for i0 in range(c * size, min(n, (c + 1) * size)):
             i = np.uint64(i0)  # unsigned: no negative-index wraparound per access
-            hm = half / mass[i]
-            hi_ = half / (0.4 * mass[i] * rad[i] * rad[i])
+            km = hm[i]
+            kr = hr[i]
             if kick_first:
                 for a in range(3):
-                    v[i, a] += hm * f[i, a]
-                    w[i, a] += hi_ * t[i, a]
+                    v[i, a] += km * f[i, a]
+                    w[i, a] += kr * t[i, a]
             for a in range(3):
-                v[i, a] += hm * f[i, a]
-                w[i, a] += hi_ * t[i, a]
+                v[i, a] += km * f[i, a]
+                w[i, a] += kr * t[i, a]
                 x[i, a] += dt * v[i, a]
             d2 = 0.0
             s2 = 0.0
@@ -393,22 +407,21 @@ def initial_integrate(n, x, v, w, f, t, rad, mass, x0, dt, step, lo, hi,
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def final_integrate(n, v, w, f, t, rad, mass, dt):
-    """Second half kick."""
-    half = 0.5 * dt
+def final_integrate(n, v, w, f, t, hm, hr):
+    """Second half kick (``hm``, ``hr``: :func:`kick_factors`)."""
     for i0 in prange(n):
         i = np.uint64(i0)
-        hm = half / mass[i]
-        hi_ = half / (0.4 * mass[i] * rad[i] * rad[i])
+        km = hm[i]
+        kr = hr[i]
         for a in range(3):
-            v[i, a] += hm * f[i, a]
-            w[i, a] += hi_ * t[i, a]
+            v[i, a] += km * f[i, a]
+            w[i, a] += kr * t[i, a]
 
 
 @njit(cache=True)
-def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, x0, lo, hi, exit_step, exit_face,
-            chunk_max, xw, radw, offf, nbf, rowf, histf, offw, nbw, roww, histw, units, pff, pfw,
-            gx, gy, gz, dt, rebuild_d2, guard_s2, recf, recw, scr, sci):
+def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi, exit_step,
+            exit_face, chunk_max, xw, radw, offf, nbf, rowf, histf, offw, nbw, roww, histw, units,
+            pff, pfw, gx, gy, gz, dt, rebuild_d2, guard_s2, recf, recw, scr, sci):
     """Run up to ``nsteps`` whole steps without leaving compiled code.
 
     Returns (steps started, status). On ``STATUS_REBUILD`` / ``STATUS_STEP_GUARD`` the last
@@ -418,7 +431,7 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, x0, lo, hi, exit_st
     for s in range(nsteps):
         step = step0 + s + 1
         # from the second step on, the previous step's final half kick is fused in here
-        initial_integrate(n, x, v, w, f, t, rad, mass, x0, dt, step, lo, hi,
+        initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
                           exit_step, exit_face, chunk_max, s > 0, True, gx, gy, gz)
         dmax = 0.0
         smax = 0.0
@@ -433,5 +446,5 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, x0, lo, hi, exit_st
                        offw, nbw, roww, histw, units, pff, pfw, gx, gy, gz, dt, False, False,
                        recf, recw, scr, sci, False)
     if nsteps > 0:
-        final_integrate(n, v, w, f, t, rad, mass, dt)  # the last step's final half kick
+        final_integrate(n, v, w, f, t, hm, hr)  # the last step's final half kick
     return nsteps, STATUS_DONE

@@ -10,7 +10,7 @@ from .constants import (DEFAULT_MAX_OVERLAP, DEFAULT_SKIN_OVER_D, FACES, FLOAT, 
                         STATUS_STEP_GUARD)
 from .contact import P_YSTAR, Material, pair_coefficients
 from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
-                        initial_integrate, scratch)
+                        initial_integrate, kick_factors, scratch)
 from .neighbors import (Grid, build_list, cell_of, counting_sort, entry_cost, entry_rows,
                         layer_units, permuted, remap_history)
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
@@ -248,6 +248,7 @@ class Simulation:
         self.offf, self.nbf, self.histf = offf, nbf, histf
         self.offw, self.nbw, self.histw = offw, nbw, histw
         self._entry_rows()
+        self._hm, self._hr = kick_factors(self.mass, self.radius, self.dt)
         self.x0 = self.x.copy()
         self.rebuilds += 1
 
@@ -284,8 +285,7 @@ class Simulation:
         self._forces(record, track=record or status == STATUS_REBUILD)
         if status == STATUS_REBUILD:
             self._guard(finite=False)  # the fresh overlaps; positions were checked by _rebuild
-        final_integrate(self.n_free, self.v, self.w, self.f, self.t, self.radius, self.mass,
-                        self.dt)
+        final_integrate(self.n_free, self.v, self.w, self.f, self.t, self._hm, self._hr)
 
     def _setup_ablation(self):
         nw = self.xw.shape[0]
@@ -297,6 +297,7 @@ class Simulation:
             "off0": np.zeros(nw + 1, INDEX), "nb0": np.zeros(0, NBR), "rows0": np.zeros(0, NBR),
             "h0": np.zeros((0, 3)),
         }
+        self._aw["hm"], self._aw["hr"] = kick_factors(self._aw["mass"], self.radw, self.dt)
         if self.frozen_pairs:
             off, nb = build_list(self.xw, self.radw, self.xw, self.radw, self._startw, self.grid,
                                  self.skin, True)
@@ -314,15 +315,15 @@ class Simulation:
             a["f"][:] = 0.0  # frozen: forces discarded
             a["t"][:] = 0.0
         if self.integrate_frozen:
-            initial_integrate(nw, a["x"], a["v"], a["w"], a["f"], a["t"], self.radw, a["mass"],
-                              self.xw, self.dt, self.step, self.lo, self.hi, a["exit_step"],
+            initial_integrate(nw, a["x"], a["v"], a["w"], a["f"], a["t"], a["hm"], a["hr"],
+                              a["mass"], self.xw, self.dt, self.step, self.lo, self.hi, a["exit_step"],
                               a["exit_face"], self._chunk_max)
-            final_integrate(nw, a["v"], a["w"], a["f"], a["t"], self.radw, a["mass"], self.dt)
+            final_integrate(nw, a["v"], a["w"], a["f"], a["t"], a["hm"], a["hr"])
 
     def _one_step(self, record):
         self.step += 1
         n = self.n_free
-        initial_integrate(n, self.x, self.v, self.w, self.f, self.t, self.radius, self.mass,
+        initial_integrate(n, self.x, self.v, self.w, self.f, self.t, self._hm, self._hr, self.mass,
                           self.x0, self.dt, self.step, self.lo, self.hi, self.exit_step,
                           self.exit_face, self._chunk_max)
         d2, s2 = self._chunk_max.max(axis=0) if n else (0.0, 0.0)
@@ -351,7 +352,8 @@ class Simulation:
         while done < nsteps - 1:
             n = self.n_free
             s, status = advance(nsteps - 1 - done, self.step, n, self.x, self.v, self.w, self.f,
-                                self.t, self.ovl, self.radius, self.mass, self.x0, self.lo,
+                                self.t, self.ovl, self.radius, self.mass, self._hm, self._hr,
+                                self.x0, self.lo,
                                 self.hi, self.exit_step, self.exit_face, self._chunk_max,
                                 self.xw, self.radw, self.offf, self.nbf, self.rowf,
                                 self.histf, self.offw, self.nbw, self.roww, self.histw,
@@ -511,6 +513,7 @@ class Simulation:
         sim._gone_face = [data["gone_face"]]
         sim._chunk_max = np.zeros((N_CHUNKS, 2), FLOAT)
         sim._entry_rows()
+        sim._hm, sim._hr = kick_factors(sim.mass, sim.radius, sim.dt)
         sim.material = material
         sim.wall_material = wall_material
         sim.n_threads = n_threads
