@@ -381,3 +381,21 @@ def test_batched_force_kernel_equals_entry_by_entry_reference():
     ratio = kt_h / (sim.pff[P_MU] * np.abs(fn_hd))
     assert np.all(ratio < 1 + 1e-6)
     assert np.sum(ratio > 1 - 1e-6) > 10 and np.sum(ratio < 0.9) > 10
+
+
+def test_warns_on_slow_threading_layer(monkeypatch):
+    """A Simulation warns (once) when Numba runs its kernels on the workqueue layer."""
+    import numba
+
+    import tpmsflow.dem.run as run_mod
+    monkeypatch.setattr(run_mod, "_LAYER_WARNED", [])
+    monkeypatch.setattr(numba, "threading_layer", lambda: "workqueue")
+    st, lo, hi = gas_in_frozen_box(n_side=4, walls=False)
+    with pytest.warns(RuntimeWarning, match="workqueue"):
+        Simulation(st, lo, hi, Material(), dt=1e-6)
+    monkeypatch.setattr(run_mod, "_LAYER_WARNED", [])
+    monkeypatch.setattr(numba, "threading_layer", lambda: "omp")
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Simulation(st, lo, hi, Material(), dt=1e-6)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numba
 import numpy as np
 
@@ -56,6 +58,30 @@ class CheckpointError(ValueError):
 
 
 _EMPTY_REC = np.zeros((0, 3), FLOAT)
+
+
+_LAYER_WARNED = []
+
+
+def _warn_slow_threading_layer():
+    """Warn once if Numba runs the parallel kernels on its ``workqueue`` layer: on the
+    development VM a parallel region cost ~100 us there (1 or 2 threads) against 0.8-2 us
+    with OpenMP, and a time step has three (a 10k-particle step takes ~300 us). The package
+    asks for OpenMP first (``tpmsflow/__init__.py``); it falls back to workqueue when the GNU
+    OpenMP runtime (Debian/Ubuntu package ``libgomp1``) is missing."""
+    if _LAYER_WARNED:
+        return
+    try:
+        layer = numba.threading_layer()
+    except ValueError:  # no parallel kernel has run yet
+        return
+    _LAYER_WARNED.append(layer)
+    if layer == "workqueue":
+        warnings.warn("Numba's threading layer is 'workqueue' (~100 us per parallel region, "
+                      "three per time step, measured): install the GNU OpenMP runtime "
+                      "(libgomp1) so that the 'omp' layer is used, or set "
+                      "NUMBA_THREADING_LAYER=tbb with the 'tbb' package", RuntimeWarning,
+                      stacklevel=3)
 
 
 class Simulation:
@@ -161,6 +187,7 @@ class Simulation:
         self._recf = self._recw = _EMPTY_REC
         self._rebuild()
         self._forces(record=True)
+        _warn_slow_threading_layer()  # after the first parallel kernel has picked the layer
         self._guard()  # refuses an initial state with overlaps above the limit
         self.integrate_frozen, self.frozen_pairs = bool(integrate_frozen), bool(frozen_pairs)
         if self.integrate_frozen or self.frozen_pairs:
