@@ -113,7 +113,7 @@ def _batch_law(s, cnt, ystar, gstar, cn, ct, mu, kc, dt, frozen):
         s[_FN * BATCH + c] = fn
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(inline="always", error_model="numpy", fastmath={"contract"})
 def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, rads, masss,
                  f, t, ovl, s, si, coef, dt, record, track, frozen):
     """The contacts of list entries [k0, k1) (entry k pairs particle ``rows[k]`` with
@@ -137,6 +137,15 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
     Tried: gathering row by row as entries are met (76-78 ns against 60-62 for the batch
     test first, prototype); copying every entry's spring in loop (1) instead of the contacts'
     in (3) (falling lattice 2.7e7 against 3.0-3.2e7).
+
+    Inlined into the ``prange`` body of :func:`_unit_forces` (which carries the same
+    ``error_model`` and ``fastmath`` flags, so the code and the results are bitwise the same)
+    instead of called twice per unit: Numba compiles a ``prange`` body with its arrays marked
+    non-aliasing when it finds no aliases, and the ~20 arrays are not passed per call.
+    Measured (this kernel alone, 1 thread, 11 alternating rounds in one process, best):
+    settled 10k SJKR bed 71.0 -> 67.3 ns per particle, 10^6 bed 89.9 -> 85.7 ns, falling 10k
+    lattice 20.8 / 18.7 -> 17.7 / 17.6 ns (two runs); first compilation ~5 s longer (25.8
+    -> 30.9 s for a first Simulation with an empty cache).
     """
     ystar, gstar, mu, kc = coef[P_YSTAR], coef[P_GSTAR], coef[P_MU], coef[P_KC]
     cn, ct = coef[P_GN], coef[P_GT]
@@ -217,7 +226,7 @@ def _unit_cost(u, units, offf, offw):
     return work_before(units[u + 1], offf, offw) - work_before(units[u], offf, offw)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
 def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf,
                  histf, offw, nbw, roww, histw, pff, pfw, dt, record, track, recf, recw,
                  scr, sci):
