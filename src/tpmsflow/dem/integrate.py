@@ -70,7 +70,7 @@ _I, _J, _K = 0, 1, 2
 N_SCRATCH_INT = 3
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(inline="always", error_model="numpy", fastmath={"contract"})
 def _batch_law(s, cnt, ystar, gstar, cn, ct, mu, kc, dt, frozen):
     """The contact law of the first ``cnt`` contacts of a scratch block ``s``.
 
@@ -80,6 +80,12 @@ def _batch_law(s, cnt, ystar, gstar, cn, ct, mu, kc, dt, frozen):
     overlap the input rows (with a run-time row stride it did not vectorise). Measured on a
     synthetic batch: 15.9 ns per contact scalar, 5.5 ns vectorised. ``frozen``: partner j is a
     frozen particle (infinitely heavy: m* = m_i).
+
+    Inlined, like :func:`_list_forces`, into the units' ``prange`` body (same flags, results
+    bitwise the same): one call per batch fewer; force kernel alone, 1 thread, best of 11
+    alternating rounds: falling 10k lattice (a call per batch and no contact in it) 18.0 /
+    16.3 -> 15.8 / 15.4 ns per particle, settled 10k bed 64.5 -> 64.3 ns (still SIMD), 10^6
+    bed 87.2 -> 85.8 ns.
     """
     for c0 in range(cnt):
         c = np.uint64(c0)
