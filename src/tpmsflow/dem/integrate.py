@@ -70,7 +70,7 @@ _I, _J, _K = 0, 1, 2
 N_SCRATCH_INT = 3
 
 
-@njit(inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _batch_law(s, cnt, ystar, gstar, cn, ct, mu, kc, dt, frozen):
     """The contact law of the first ``cnt`` contacts of a scratch block ``s``.
 
@@ -81,11 +81,10 @@ def _batch_law(s, cnt, ystar, gstar, cn, ct, mu, kc, dt, frozen):
     synthetic batch: 15.9 ns per contact scalar, 5.5 ns vectorised. ``frozen``: partner j is a
     frozen particle (infinitely heavy: m* = m_i).
 
-    Inlined, like :func:`_list_forces`, into the units' ``prange`` body (same flags, results
-    bitwise the same): one call per batch fewer; force kernel alone, 1 thread, best of 11
-    alternating rounds: falling 10k lattice (a call per batch and no contact in it) 18.0 /
-    16.3 -> 15.8 / 15.4 ns per particle, settled 10k bed 64.5 -> 64.3 ns (still SIMD), 10^6
-    bed 87.2 -> 85.8 ns.
+    Kept a function of its own: inlined into the units' ``prange`` body too (bitwise the
+    same, still SIMD) it saved a call per batch only where batches hold no contact (falling
+    10k lattice, force kernel 18.0 / 16.3 -> 15.8 / 15.4 ns per particle; dense beds 64.5 ->
+    64.3, 87.2 -> 85.8 ns) and made the first compilation of the engine ~10 s longer.
     """
     for c0 in range(cnt):
         c = np.uint64(c0)
