@@ -149,8 +149,9 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
     non-aliasing when it finds no aliases, and the ~20 arrays are not passed per call.
     Measured (this kernel alone, 1 thread, 11 alternating rounds in one process, best):
     settled 10k SJKR bed 71.0 -> 67.3 ns per particle, 10^6 bed 89.9 -> 85.7 ns, falling 10k
-    lattice 20.8 / 18.7 -> 17.7 / 17.6 ns (two runs); first compilation ~5 s longer (25.8
-    -> 30.9 s for a first Simulation with an empty cache).
+    lattice 20.8 / 18.7 -> 17.7 / 17.6 ns (two runs); first compilation ~5 s longer (a first
+    Simulation with an empty cache: 25.8 -> 30.9 s, and 29.6-31.6 -> 36.5 s in a second
+    measurement).
     """
     ystar, gstar, mu, kc = coef[P_YSTAR], coef[P_GSTAR], coef[P_MU], coef[P_KC]
     cn, ct = coef[P_GN], coef[P_GT]
