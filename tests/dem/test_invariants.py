@@ -391,11 +391,14 @@ def test_warns_on_slow_threading_layer(monkeypatch):
     monkeypatch.setattr(run_mod, "_LAYER_WARNED", [])
     monkeypatch.setattr(numba, "threading_layer", lambda: "workqueue")
     st, lo, hi = gas_in_frozen_box(n_side=4, walls=False)
+    import warnings
     with pytest.warns(RuntimeWarning, match="workqueue"):
+        Simulation(st, lo, hi, Material(), dt=1e-6)
+    with warnings.catch_warnings():  # once per process
+        warnings.simplefilter("error")
         Simulation(st, lo, hi, Material(), dt=1e-6)
     monkeypatch.setattr(run_mod, "_LAYER_WARNED", [])
     monkeypatch.setattr(numba, "threading_layer", lambda: "omp")
-    import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         Simulation(st, lo, hi, Material(), dt=1e-6)

@@ -343,16 +343,16 @@ class Simulation:
             a["t"][:] = 0.0
         if self.integrate_frozen:
             initial_integrate(nw, a["x"], a["v"], a["w"], a["f"], a["t"], a["hm"], a["hr"],
-                              a["mass"], self.xw, self.dt, self.step, self.lo, self.hi, a["exit_step"],
-                              a["exit_face"], self._chunk_max)
+                              a["mass"], self.xw, self.dt, self.step, self.lo, self.hi,
+                              a["exit_step"], a["exit_face"], self._chunk_max)
             final_integrate(nw, a["v"], a["w"], a["f"], a["t"], a["hm"], a["hr"])
 
     def _one_step(self, record):
         self.step += 1
         n = self.n_free
-        initial_integrate(n, self.x, self.v, self.w, self.f, self.t, self._hm, self._hr, self.mass,
-                          self.x0, self.dt, self.step, self.lo, self.hi, self.exit_step,
-                          self.exit_face, self._chunk_max)
+        initial_integrate(n, self.x, self.v, self.w, self.f, self.t, self._hm, self._hr,
+                          self.mass, self.x0, self.dt, self.step, self.lo, self.hi,
+                          self.exit_step, self.exit_face, self._chunk_max)
         d2, s2 = self._chunk_max.max(axis=0) if n else (0.0, 0.0)
         guard2 = (0.5 * self.skin) ** 2
         status = (STATUS_STEP_GUARD if s2 > guard2 else
@@ -380,8 +380,8 @@ class Simulation:
             n = self.n_free
             s, status = advance(nsteps - 1 - done, self.step, n, self.x, self.v, self.w, self.f,
                                 self.t, self.ovl, self.radius, self.mass, self._hm, self._hr,
-                                self.x0, self.lo,
-                                self.hi, self.exit_step, self.exit_face, self._chunk_max,
+                                self.x0, self.lo, self.hi, self.exit_step, self.exit_face,
+                                self._chunk_max,
                                 self.xw, self.radw, self.offf, self.nbf, self.rowf,
                                 self.histf, self.offw, self.nbw, self.roww, self.histw,
                                 self.units, self.pff, self.pfw, self.g[0], self.g[1], self.g[2],
