@@ -118,9 +118,39 @@ def _batch_law(s, cnt, ystar, gstar, cn, ct, mu, kc, dt, frozen):
         s[_FN * BATCH + c] = fn
 
 
+@njit(inline="always")
+def _record(rec, k, s, c):
+    """Contact record of list entry k from scratch column c: overlap, normal force, |F|."""
+    fx = s[_F * BATCH + c]
+    fy = s[(_F + 1) * BATCH + c]
+    fz = s[(_F + 2) * BATCH + c]
+    rec[k, 0] = s[_DELTA * BATCH + c]
+    rec[k, 1] = s[_FN * BATCH + c]
+    rec[k, 2] = math.sqrt(fx * fx + fy * fy + fz * fz)
+
+
+@njit(inline="always")
+def _both_asleep(quiet, i, j, nsleep, frozen):
+    """Free particle i asleep and its partner j asleep too (a frozen partner counts as asleep)."""
+    if quiet[i] < nsleep:
+        return False
+    return frozen or quiet[j] >= nsleep
+
+
+@njit(inline="always")
+def _wake(quiet, i, j, nsleep, wake2, vx, vy, vz):
+    """In a free-free contact of relative velocity (vx, vy, vz) [m s-1] faster than
+    sqrt(wake2), an asleep particle touched by an awake one is marked woken."""
+    if vx * vx + vy * vy + vz * vz > wake2:
+        if quiet[i] >= nsleep and quiet[j] < nsleep:
+            quiet[i] = nsleep + 1
+        elif quiet[j] >= nsleep and quiet[i] < nsleep:
+            quiet[j] = nsleep + 1
+
+
 @njit(inline="always", error_model="numpy", fastmath={"contract"})
 def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, rads, masss,
-                 f, t, ovl, s, si, coef, dt, record, track, frozen):
+                 f, t, ovl, s, si, coef, dt, record, track, frozen, quiet, nsleep, wake2):
     """The contacts of list entries [k0, k1) (entry k pairs particle ``rows[k]`` with
     ``nb[k]``), in batches of ``BATCH`` entries.
 
@@ -132,6 +162,17 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
     from j, or nothing for a frozen partner: the same value, so Newton's third law holds
     bitwise) in entry order, springs written back. The partners are ``xs, vs, ws, rads,
     masss`` (``vs, ws, masss`` unused when ``frozen``).
+
+    Sleeping particles (``nsleep`` > 0, see :func:`initial_integrate`; ``quiet[i] >= nsleep``:
+    i is asleep): an entry whose two particles are asleep (or an asleep particle and a frozen
+    one) is skipped like one not in contact, its spring kept, except at a recorded step
+    (``record``), where it is evaluated for the contact table only (no force, spring or
+    overlap written: the state stays that of an unrecorded step, so that where a run is cut
+    into blocks changes nothing). An asleep
+    particle in a contact whose relative velocity exceeds sqrt(``wake2``) [m s-1] with an awake
+    one is marked woken (``quiet = nsleep + 1``; it stays asleep for the rest of this force
+    evaluation). With ``nsleep`` = 0 none of this runs and the arithmetic is that of the
+    kernel without sleeping.
 
     Measured (1 thread, alternating with the row-by-row scalar kernel it replaced, which
     evaluated each contact as its entry was met, branching on contact and on sliding):
@@ -155,16 +196,26 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
     """
     ystar, gstar, mu, kc = coef[P_YSTAR], coef[P_GSTAR], coef[P_MU], coef[P_KC]
     cn, ct = coef[P_GN], coef[P_GT]
+    sleeping = nsleep > 0 and not record
     for kb in range(k0, k1, BATCH):
         ke = min(kb + BATCH, k1)
         # (1) distance tests, (2) the contacts' entries compacted (branch-free)
         cnt = 0
-        for q0 in range(kb, ke):
-            q = np.uint64(q0)
-            i = np.uint64(rows[q])
-            j = np.uint64(nb[q])
-            si[_K, cnt] = q0
-            cnt += int(_near(x, i, xs, j, rad[i] + rads[j]))
+        if sleeping:
+            for q0 in range(kb, ke):
+                q = np.uint64(q0)
+                i = np.uint64(rows[q])
+                j = np.uint64(nb[q])
+                si[_K, cnt] = q0
+                cnt += int(_near(x, i, xs, j, rad[i] + rads[j])) * (
+                    1 - int(_both_asleep(quiet, i, j, nsleep, frozen)))
+        else:
+            for q0 in range(kb, ke):
+                q = np.uint64(q0)
+                i = np.uint64(rows[q])
+                j = np.uint64(nb[q])
+                si[_K, cnt] = q0
+                cnt += int(_near(x, i, xs, j, rad[i] + rads[j]))
         # (3) gather
         for c0 in range(cnt):
             c = np.uint64(c0)
@@ -190,6 +241,9 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
                     s[(_VR + a) * BATCH + c] = v[i, a] - vs[j, a]
                     s[(_WJ + a) * BATCH + c] = ws[j, a]
         for q in range(kb, ke):
+            if nsleep > 0 and _both_asleep(quiet, np.uint64(rows[q]), np.uint64(nb[q]), nsleep,
+                                           frozen):
+                continue  # a sleeping contact keeps its spring
             for a in range(3):
                 hist[q, a] = 0.0
         if record:
@@ -204,6 +258,9 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
             i = np.uint64(si[_I, c])
             j = np.uint64(si[_J, c])
             k = np.uint64(si[_K, c])
+            if record and nsleep > 0 and _both_asleep(quiet, i, j, nsleep, frozen):
+                _record(rec, k, s, c)  # in the table only: the same state as unrecorded
+                continue
             for a in range(3):
                 f[i, a] += s[(_F + a) * BATCH + c]
                 t[i, a] += s[(_TI + a) * BATCH + c]
@@ -212,18 +269,16 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
                 for a in range(3):
                     f[j, a] -= s[(_F + a) * BATCH + c]
                     t[j, a] += s[(_TJ + a) * BATCH + c]
+                if nsleep > 0:
+                    _wake(quiet, i, j, nsleep, wake2, s[_VR * BATCH + c],
+                          s[(_VR + 1) * BATCH + c], s[(_VR + 2) * BATCH + c])
             if track:
                 o = s[_DELTA * BATCH + c] / (s[_RI * BATCH + c] + s[_RJ * BATCH + c])
                 ovl[i] = max(ovl[i], o)
                 if not frozen:
                     ovl[j] = max(ovl[j], o)
             if record:
-                fx = s[_F * BATCH + c]
-                fy = s[(_F + 1) * BATCH + c]
-                fz = s[(_F + 2) * BATCH + c]
-                rec[k, 0] = s[_DELTA * BATCH + c]
-                rec[k, 1] = s[_FN * BATCH + c]
-                rec[k, 2] = math.sqrt(fx * fx + fy * fy + fz * fz)
+                _record(rec, k, s, c)
 
 
 @njit(inline="always")
@@ -235,7 +290,7 @@ def _unit_cost(u, units, offf, offw):
 @njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
 def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf,
                  histf, offw, nbw, roww, histw, pff, pfw, dt, record, track, recf, recw,
-                 scr, sci):
+                 scr, sci, quiet, nsleep, wake2):
     """Contacts of the units of one parity (``phase``): units 2u + phase never write the same
     particle, so they run in parallel; a unit's rows are contiguous, so its free-free and its
     free-frozen entries are two entry ranges.
@@ -278,17 +333,18 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nb
                 continue
             _list_forces(offf[units[u]], offf[units[u + 1]], rowf, nbf, histf, recf, x, v, w,
                          rad, mass, x, v, w, rad, mass, f, t, ovl, s, si, pff, dt, record,
-                         track, False)
+                         track, False, quiet, nsleep, wake2)
             _list_forces(offw[units[u]], offw[units[u + 1]], roww, nbw, histw, recw, x, v, w,
                          rad, mass, xw, v, w, radw, mass, f, t, ovl, s, si, pfw, dt, record,
-                         track, True)
+                         track, True, quiet, nsleep, wake2)
 
 
 @njit(cache=True)
 def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
                    xw, radw,
                    offf, nbf, rowf, histf, offw, nbw, roww, histw, units,
-                   pff, pfw, gx, gy, gz, dt, record, track, recf, recw, scr, sci, init=True):
+                   pff, pfw, gx, gy, gz, dt, record, track, recf, recw, scr, sci, quiet, nsleep,
+                   wake2, init=True):
     """Forces f [N] and torques t [N m] on the n free particles; with ``track``,
     ``ovl[i] = max delta/(r_i+r_j)`` over i's contacts (what the overlap guard reads; the time
     loop skips it between guard checks: measured +10 %, 9.2e6 -> 1.0e7 particle-steps/s on the
@@ -310,6 +366,9 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
 
     ``init`` False: f and t already hold m g and 0 (set by :func:`initial_integrate`), and
     ``ovl`` is not reset (only valid without ``track``).
+
+    ``quiet``, ``nsleep``, ``wake2``: sleeping particles (:func:`initial_integrate`,
+    :func:`_list_forces`); ``nsleep`` = 0 (and ``quiet`` empty): none.
     """
     # BATCH is compiled into the kernels: scratch of another size (a stale on-disk cache after
     # an edit of constants.py) must not be written past its end
@@ -322,7 +381,7 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     for phase in range(2):
         _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf,
                      histf, offw, nbw, roww, histw, pff, pfw, dt, record, track, recf, recw,
-                     scr, sci)
+                     scr, sci, quiet, nsleep, wake2)
 
 
 def scratch(slots):
@@ -347,10 +406,45 @@ def kick_factors(mass, rad, dt):
     return half / mass, half / (0.4 * mass * rad * rad)
 
 
+#: a particle may only fall asleep while the net force on it (contacts + weight) is at most
+#: this fraction of its weight: one in free fall (net force = weight), e.g. at rest at the top
+#: of its flight or at the start of a run, never sleeps; one resting on its contacts does
+SLEEP_NET_FORCE = 0.5
+
+
+@njit(inline="always")
+def _sleep_or_wake(i, v, w, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, f2, g2):
+    """The sleep counter of particle i after its drift (see :func:`initial_integrate`);
+    ``f2`` = |net force|^2 of the forces its kicks used [N^2], ``g2`` = |g|^2 [m2 s-4]."""
+    q = quiet[i]
+    if q > nsleep:  # woken by the last force evaluation
+        quiet[i] = 0
+        half = 0.5 * dt  # the expressions of kick_factors: the same factors bitwise
+        hm[i] = half / mass[i]
+        hr[i] = half / (0.4 * mass[i] * rad[i] * rad[i])
+    elif q < nsleep:
+        s2 = 0.0
+        r2 = 0.0
+        for a in range(3):
+            s2 += v[i, a] * v[i, a]
+            r2 += w[i, a] * w[i, a]
+        r2 *= rad[i] * rad[i]
+        quiet_now = s2 < sleep2 and r2 < sleep2
+        quiet_now = quiet_now and f2 <= SLEEP_NET_FORCE**2 * mass[i] * mass[i] * g2
+        q = q + 1 if quiet_now else 0
+        quiet[i] = q
+        if q == nsleep:
+            for a in range(3):
+                v[i, a] = 0.0
+                w[i, a] = 0.0
+            hm[i] = 0.0
+            hr[i] = 0.0
+
+
 @njit(parallel=True, cache=True, error_model="numpy")
 def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
-                      exit_step, exit_face, chunk_max, kick_first=False, init=False,
-                      gx=0.0, gy=0.0, gz=0.0):
+                      exit_step, exit_face, chunk_max, rad, quiet, nsleep, sleep2,
+                      kick_first=False, init=False, gx=0.0, gy=0.0, gz=0.0):
     """Half kick + drift; flags free particles whose centre left the box [lo, hi].
 
     ``hm``, ``hr``: the kick factors dt/2m, dt/2I of each particle (:func:`kick_factors`).
@@ -368,6 +462,17 @@ def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
     and one sweep over f, t per step fewer (see :func:`advance`; measured on the 10k falling
     lattice of ``compare_peers.py``, 1 core: 3.07e7 -> 3.21e7 particle-steps/s, 2 cores within
     noise).
+
+    Sleeping particles (``nsleep`` > 0 steps; off with 0 and an empty ``quiet``): ``quiet[i]``
+    counts the consecutive steps after whose drift particle i moved slower than
+    sqrt(``sleep2``) [m s-1], in translation (|v|) and in rotation (|w| r, ``rad`` [m]), with
+    a net force of at most ``SLEEP_NET_FORCE`` x its weight (``gx, gy, gz``). When
+    it reaches ``nsleep`` the particle falls asleep: v = w = 0 and kick factors 0, so no kick
+    and no drift moves it, and :func:`_list_forces` skips its contacts with other sleeping
+    (and frozen) particles. The force kernel marks it woken (``nsleep + 1``) when an awake
+    particle hits it; the next pass here wakes it (counter 0, its kick factors back) without
+    kicking it with the incomplete force of the step it slept through: its first kick is the
+    final half kick of the next step, after a force evaluation with all its contacts.
     """
     size = (n + N_CHUNKS - 1) // N_CHUNKS
     for c in prange(N_CHUNKS):
@@ -385,6 +490,9 @@ def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
                 v[i, a] += km * f[i, a]
                 w[i, a] += kr * t[i, a]
                 x[i, a] += dt * v[i, a]
+            f2 = 0.0
+            if nsleep > 0:
+                f2 = f[i, 0] * f[i, 0] + f[i, 1] * f[i, 1] + f[i, 2] * f[i, 2]
             d2 = 0.0
             s2 = 0.0
             for a in range(3):
@@ -401,6 +509,9 @@ def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
                 dmax = d2
             if s2 > smax:
                 smax = s2
+            if nsleep > 0:
+                _sleep_or_wake(i, v, w, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, f2,
+                               gx * gx + gy * gy + gz * gz)
             if exit_step[i] == NO_EXIT:
                 # face code 2a (below lo) / 2a+1 (above hi) of the largest excursion
                 best = 0.0
@@ -436,7 +547,8 @@ def final_integrate(n, v, w, f, t, hm, hr):
 @njit(cache=True)
 def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi, exit_step,
             exit_face, chunk_max, xw, radw, offf, nbf, rowf, histf, offw, nbw, roww, histw, units,
-            pff, pfw, gx, gy, gz, dt, rebuild_d2, guard_s2, recf, recw, scr, sci):
+            pff, pfw, gx, gy, gz, dt, rebuild_d2, guard_s2, recf, recw, scr, sci, quiet, nsleep,
+            sleep2):
     """Run up to ``nsteps`` whole steps without leaving compiled code.
 
     Returns (steps started, status). On ``STATUS_REBUILD`` / ``STATUS_STEP_GUARD`` the last
@@ -447,7 +559,8 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi,
         step = step0 + s + 1
         # from the second step on, the previous step's final half kick is fused in here
         initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
-                          exit_step, exit_face, chunk_max, s > 0, True, gx, gy, gz)
+                          exit_step, exit_face, chunk_max, rad, quiet, nsleep, sleep2, s > 0,
+                          True, gx, gy, gz)
         dmax = 0.0
         smax = 0.0
         for c in range(chunk_max.shape[0]):
@@ -459,7 +572,7 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi,
             return s + 1, STATUS_REBUILD
         compute_forces(n, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf, histf,
                        offw, nbw, roww, histw, units, pff, pfw, gx, gy, gz, dt, False, False,
-                       recf, recw, scr, sci, False)
+                       recf, recw, scr, sci, quiet, nsleep, sleep2, False)
     if nsteps > 0:
         final_integrate(n, v, w, f, t, hm, hr)  # the last step's final half kick
     return nsteps, STATUS_DONE

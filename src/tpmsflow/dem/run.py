@@ -43,6 +43,8 @@ _CKPT_ARRAYS = ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face"
                 "xw", "radw", "pidw", "_startw", "lo", "hi", "g", "pff", "pfw")
 _CKPT_SCALARS = ("step", "rebuilds", "particle_steps", "n_initial_free", "dt", "skin",
                  "max_overlap_limit", "remove_outside")
+#: saved since sleeping particles; absent from older checkpoints (which then load with it off)
+_CKPT_OPTIONAL = ("quiet", "sleep_speed", "sleep_steps")
 
 
 def _row_cap(off):
@@ -58,6 +60,23 @@ class CheckpointError(ValueError):
 
 
 _EMPTY_REC = np.zeros((0, 3), FLOAT)
+_NO_QUIET = np.zeros(0, np.int32)
+
+
+def _sleep_setting(speed, time, dt):
+    """(sleep speed [m s-1], window in steps) of the ``Simulation`` options; (0.0, 0): off."""
+    if speed is None and time is None:
+        return 0.0, 0
+    if speed is None or time is None:
+        raise ValueError(f"sleeping needs both sleep_speed [m s-1] and sleep_time [s] "
+                         f"(got sleep_speed = {speed!r}, sleep_time = {time!r})")
+    speed, time = float(speed), float(time)
+    if not (np.isfinite(speed) and speed > 0):
+        raise ValueError(f"sleep_speed = {speed!r} m s-1 must be finite and > 0")
+    if not (np.isfinite(time) and dt <= time <= 1e6 * dt):
+        raise ValueError(f"sleep_time = {time!r} s must be in [dt, 1e6 dt] = [{dt:.3g}, "
+                         f"{1e6 * dt:.3g}] s")
+    return speed, int(np.ceil(time / dt - 1e-9))
 
 
 _LAYER_WARNED = []
@@ -105,6 +124,13 @@ class Simulation:
         particles every step (with zero force, so they stay put) and evaluate frozen-frozen
         contacts every step (result discarded), i.e. pay what a generic engine pays for a wall
         made of particles; used by ``benchmarks/bench_scene.py`` to measure what skipping saves.
+    sleep_speed, sleep_time : sleeping particles, off by default (both None). A free particle
+        slower than ``sleep_speed`` [m s-1] (|v| and |w| r) for ``sleep_time`` [s] in a row
+        falls asleep: v = w = 0, not integrated, and its contacts with other sleeping or frozen
+        particles are not evaluated (their springs kept), until an awake particle hits it
+        faster than ``sleep_speed``. An approximation (a sleeping particle is a wall to an
+        awake slow one): what it costs in accuracy is measured in ``benchmarks/README.md``
+        ("Sleeping particles") before anyone turns it on.
     """
 
     def __init__(self, state: State, box_lo, box_hi, material: Material | None = None,
@@ -112,7 +138,8 @@ class Simulation:
                  gravity=(0.0, 0.0, -9.81), skin: float | None = None,
                  max_overlap: float = DEFAULT_MAX_OVERLAP, n_threads: int | None = None,
                  remove_outside: bool = True, integrate_frozen: bool = False,
-                 frozen_pairs: bool = False):
+                 frozen_pairs: bool = False, sleep_speed: float | None = None,
+                 sleep_time: float | None = None):
         material = material or Material()
         wall_material = wall_material or material
         if not (np.isfinite(dt) and 0 < dt <= 1e-3):
@@ -131,6 +158,7 @@ class Simulation:
         self.dt = float(dt)
         self.g = np.ascontiguousarray(gravity, FLOAT).reshape(3)
         self.material, self.wall_material = material, wall_material
+        self.sleep_speed, self.sleep_steps = _sleep_setting(sleep_speed, sleep_time, self.dt)
         self.pff = pair_coefficients(material, material)
         self.pfw = pair_coefficients(material, wall_material)
         self.n_threads = n_threads
@@ -155,6 +183,8 @@ class Simulation:
         self.ovl = np.zeros(n, FLOAT)
         self.exit_step = np.full(n, NO_EXIT, INDEX)
         self.exit_face = np.full(n, -1, np.int8)
+        # sleep counters (see integrate.initial_integrate); empty when sleeping is off
+        self.quiet = np.zeros(n if self.sleep_steps else 0, np.int32)
         self._chunk_max = np.zeros((N_CHUNKS, 2), FLOAT)
         # removed particles' exit records
         self._gone_pid: list[np.ndarray] = []
@@ -259,7 +289,7 @@ class Simulation:
         # spatial sort (cell order) + compaction of removed particles in one permutation
         order, start = counting_sort(cells, keep, self._ncell)
         for name in ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face", "f",
-                     "t", "ovl"):
+                     "t", "ovl") + (("quiet",) if self.sleep_steps else ()):
             setattr(self, name, permuted(order, getattr(self, name)))
         g = self.grid
         # one-scan builds bounded by the last build's longest rows (+ 50 %, + 4)
@@ -275,9 +305,26 @@ class Simulation:
         self.offf, self.nbf, self.histf = offf, nbf, histf
         self.offw, self.nbw, self.histw = offw, nbw, histw
         self._entry_rows()
-        self._hm, self._hr = kick_factors(self.mass, self.radius, self.dt)
+        self._kick_factors()
         self.x0 = self.x.copy()
         self.rebuilds += 1
+
+    def _kick_factors(self):
+        """dt/2m, dt/2I of every free particle; 0 for a sleeping one (its kicks do nothing)."""
+        self._hm, self._hr = kick_factors(self.mass, self.radius, self.dt)
+        if self.sleep_steps:
+            asleep = self.quiet >= self.sleep_steps
+            self._hm[asleep] = 0.0
+            self._hr[asleep] = 0.0
+
+    @property
+    def _sleep2(self) -> float:
+        return float(self.sleep_speed) ** 2 if self.sleep_steps else 0.0
+
+    @property
+    def n_asleep(self) -> int:
+        """Free particles asleep now (0 when sleeping is off)."""
+        return int(np.count_nonzero(self.quiet >= self.sleep_steps)) if self.sleep_steps else 0
 
     def _entry_rows(self):
         self.rowf = entry_rows(self.offf)
@@ -296,7 +343,7 @@ class Simulation:
                        self.histf, self.offw, self.nbw, self.roww, self.histw, self.units,
                        self.pff, self.pfw, self.g[0], self.g[1], self.g[2], self.dt, record, track,
                        self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC,
-                       self._scr, self._sci)
+                       self._scr, self._sci, self.quiet, self.sleep_steps, self._sleep2)
 
     def _finish_step(self, status, record=False):
         """Complete a step stopped after its drift: rebuild (or raise), forces, half kick.
@@ -338,13 +385,14 @@ class Simulation:
                            a["ovl"], self.xw, self.radw, a["off"], a["nb"], a["rows"], a["h"],
                            a["off0"], a["nb0"], a["rows0"], a["h0"], self._unitsw, self.pff,
                            self.pff, 0.0, 0.0, 0.0, self.dt, False, False, _EMPTY_REC,
-                           _EMPTY_REC, self._scr, self._sci)
+                           _EMPTY_REC, self._scr, self._sci, _NO_QUIET, 0, 0.0)
             a["f"][:] = 0.0  # frozen: forces discarded
             a["t"][:] = 0.0
         if self.integrate_frozen:
             initial_integrate(nw, a["x"], a["v"], a["w"], a["f"], a["t"], a["hm"], a["hr"],
                               a["mass"], self.xw, self.dt, self.step, self.lo, self.hi,
-                              a["exit_step"], a["exit_face"], self._chunk_max)
+                              a["exit_step"], a["exit_face"], self._chunk_max, self.radw,
+                              _NO_QUIET, 0, 0.0)
             final_integrate(nw, a["v"], a["w"], a["f"], a["t"], a["hm"], a["hr"])
 
     def _one_step(self, record):
@@ -352,7 +400,9 @@ class Simulation:
         n = self.n_free
         initial_integrate(n, self.x, self.v, self.w, self.f, self.t, self._hm, self._hr,
                           self.mass, self.x0, self.dt, self.step, self.lo, self.hi,
-                          self.exit_step, self.exit_face, self._chunk_max)
+                          self.exit_step, self.exit_face, self._chunk_max, self.radius,
+                          self.quiet, self.sleep_steps, self._sleep2, False, False, self.g[0],
+                          self.g[1], self.g[2])  # (gravity: only the sleep test reads it here)
         d2, s2 = self._chunk_max.max(axis=0) if n else (0.0, 0.0)
         guard2 = (0.5 * self.skin) ** 2
         status = (STATUS_STEP_GUARD if s2 > guard2 else
@@ -386,7 +436,7 @@ class Simulation:
                                 self.histf, self.offw, self.nbw, self.roww, self.histw,
                                 self.units, self.pff, self.pfw, self.g[0], self.g[1], self.g[2],
                                 self.dt, guard2, guard2, _EMPTY_REC, _EMPTY_REC, self._scr,
-                                self._sci)
+                                self._sci, self.quiet, self.sleep_steps, self._sleep2)
             self.step += s
             done += s
             self.particle_steps += s * n
@@ -494,6 +544,8 @@ class Simulation:
         data["gone_face"] = np.concatenate(self._gone_face) if self._gone_face else np.zeros(0, np.int8)
         data["grid"] = np.concatenate([self.grid.lo, [self.grid.h], self.grid.nc.astype(FLOAT)])
         data["layout"] = np.asarray(CHECKPOINT_LAYOUT)
+        for k in _CKPT_OPTIONAL:
+            data[f"o_{k}"] = np.asarray(getattr(self, k))
         for k, v in (extra or {}).items():
             data[f"x_{k}"] = np.asarray(v)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -535,12 +587,17 @@ class Simulation:
         except KeyError as exc:
             raise CheckpointError(f"checkpoint {path} lacks {exc}") from exc
         sim._ncell = int(np.prod(sim.grid.nc))
+        # written since sleeping particles (an older checkpoint of the same layout: off)
+        sim.sleep_speed = float(data["o_sleep_speed"]) if "o_sleep_speed" in data else 0.0
+        sim.sleep_steps = int(data["o_sleep_steps"]) if "o_sleep_steps" in data else 0
+        sim.quiet = (np.ascontiguousarray(data["o_quiet"], np.int32) if "o_quiet" in data
+                     else np.zeros(0, np.int32))
         sim._gone_pid = [data["gone_pid"]]
         sim._gone_step = [data["gone_step"]]
         sim._gone_face = [data["gone_face"]]
         sim._chunk_max = np.zeros((N_CHUNKS, 2), FLOAT)
         sim._entry_rows()
-        sim._hm, sim._hr = kick_factors(sim.mass, sim.radius, sim.dt)
+        sim._kick_factors()
         sim.material = material
         sim.wall_material = wall_material
         sim.n_threads = n_threads
