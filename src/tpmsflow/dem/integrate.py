@@ -163,7 +163,7 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
     bitwise) in entry order, springs written back. The partners are ``xs, vs, ws, rads,
     masss`` (``vs, ws, masss`` unused when ``frozen``).
 
-    Sleeping particles (``nsleep`` > 0, see :func:`initial_integrate`; ``quiet[i] >= nsleep``:
+    Sleeping particles (``quiet`` an array, see :func:`sleep_pass`; ``quiet[i] >= nsleep``:
     i is asleep): an entry whose two particles are asleep (or an asleep particle and a frozen
     one) is skipped like one not in contact, its spring kept, except at a recorded step
     (``record``), where it is evaluated for the contact table only (no force, spring or
@@ -171,8 +171,10 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
     into blocks changes nothing). An asleep
     particle in a contact whose relative velocity exceeds sqrt(``wake2``) [m s-1] with an awake
     one is marked woken (``quiet = nsleep + 1``; it stays asleep for the rest of this force
-    evaluation). With ``nsleep`` = 0 none of this runs and the arithmetic is that of the
-    kernel without sleeping.
+    evaluation). ``quiet`` None (sleeping off): Numba compiles the kernel without any of this
+    (its dead-branch pruning of ``is None`` tests), the code of the engine without sleeping;
+    with a flag tested at run time instead, the force kernel took 64.0 -> 65.6 ns per particle
+    (10k bed) and 14.8 -> 15.8 ns (falling 10k lattice; 1 thread, in one process, best of 11).
 
     Measured (1 thread, alternating with the row-by-row scalar kernel it replaced, which
     evaluated each contact as its entry was met, branching on contact and on sliding):
@@ -196,12 +198,11 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
     """
     ystar, gstar, mu, kc = coef[P_YSTAR], coef[P_GSTAR], coef[P_MU], coef[P_KC]
     cn, ct = coef[P_GN], coef[P_GT]
-    sleeping = nsleep > 0 and not record
     for kb in range(k0, k1, BATCH):
         ke = min(kb + BATCH, k1)
         # (1) distance tests, (2) the contacts' entries compacted (branch-free)
         cnt = 0
-        if sleeping:
+        if quiet is not None and not record:
             for q0 in range(kb, ke):
                 q = np.uint64(q0)
                 i = np.uint64(rows[q])
@@ -241,8 +242,8 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
                     s[(_VR + a) * BATCH + c] = v[i, a] - vs[j, a]
                     s[(_WJ + a) * BATCH + c] = ws[j, a]
         for q in range(kb, ke):
-            if nsleep > 0 and _both_asleep(quiet, np.uint64(rows[q]), np.uint64(nb[q]), nsleep,
-                                           frozen):
+            if quiet is not None and _both_asleep(quiet, np.uint64(rows[q]), np.uint64(nb[q]),
+                                                  nsleep, frozen):
                 continue  # a sleeping contact keeps its spring
             for a in range(3):
                 hist[q, a] = 0.0
@@ -258,7 +259,7 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
             i = np.uint64(si[_I, c])
             j = np.uint64(si[_J, c])
             k = np.uint64(si[_K, c])
-            if record and nsleep > 0 and _both_asleep(quiet, i, j, nsleep, frozen):
+            if quiet is not None and record and _both_asleep(quiet, i, j, nsleep, frozen):
                 _record(rec, k, s, c)  # in the table only: the same state as unrecorded
                 continue
             for a in range(3):
@@ -269,7 +270,7 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
                 for a in range(3):
                     f[j, a] -= s[(_F + a) * BATCH + c]
                     t[j, a] += s[(_TJ + a) * BATCH + c]
-                if nsleep > 0:
+                if quiet is not None:
                     _wake(quiet, i, j, nsleep, wake2, s[_VR * BATCH + c],
                           s[(_VR + 1) * BATCH + c], s[(_VR + 2) * BATCH + c])
             if track:
@@ -367,8 +368,8 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     ``init`` False: f and t already hold m g and 0 (set by :func:`initial_integrate`), and
     ``ovl`` is not reset (only valid without ``track``).
 
-    ``quiet``, ``nsleep``, ``wake2``: sleeping particles (:func:`initial_integrate`,
-    :func:`_list_forces`); ``nsleep`` = 0 (and ``quiet`` empty): none.
+    ``quiet``, ``nsleep``, ``wake2``: sleeping particles (:func:`sleep_pass`,
+    :func:`_list_forces`); ``quiet`` None: none.
     """
     # BATCH is compiled into the kernels: scratch of another size (a stale on-disk cache after
     # an edit of constants.py) must not be written past its end
@@ -443,8 +444,8 @@ def _sleep_or_wake(i, v, w, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, f2, g2
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
-                      exit_step, exit_face, chunk_max, rad, quiet, nsleep, sleep2,
-                      kick_first=False, init=False, gx=0.0, gy=0.0, gz=0.0):
+                      exit_step, exit_face, chunk_max, kick_first=False, init=False,
+                      gx=0.0, gy=0.0, gz=0.0):
     """Half kick + drift; flags free particles whose centre left the box [lo, hi].
 
     ``hm``, ``hr``: the kick factors dt/2m, dt/2I of each particle (:func:`kick_factors`).
@@ -462,17 +463,6 @@ def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
     and one sweep over f, t per step fewer (see :func:`advance`; measured on the 10k falling
     lattice of ``compare_peers.py``, 1 core: 3.07e7 -> 3.21e7 particle-steps/s, 2 cores within
     noise).
-
-    Sleeping particles (``nsleep`` > 0 steps; off with 0 and an empty ``quiet``): ``quiet[i]``
-    counts the consecutive steps after whose drift particle i moved slower than
-    sqrt(``sleep2``) [m s-1], in translation (|v|) and in rotation (|w| r, ``rad`` [m]), with
-    a net force of at most ``SLEEP_NET_FORCE`` x its weight (``gx, gy, gz``). When
-    it reaches ``nsleep`` the particle falls asleep: v = w = 0 and kick factors 0, so no kick
-    and no drift moves it, and :func:`_list_forces` skips its contacts with other sleeping
-    (and frozen) particles. The force kernel marks it woken (``nsleep + 1``) when an awake
-    particle hits it; the next pass here wakes it (counter 0, its kick factors back) without
-    kicking it with the incomplete force of the step it slept through: its first kick is the
-    final half kick of the next step, after a force evaluation with all its contacts.
     """
     size = (n + N_CHUNKS - 1) // N_CHUNKS
     for c in prange(N_CHUNKS):
@@ -490,9 +480,6 @@ def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
                 v[i, a] += km * f[i, a]
                 w[i, a] += kr * t[i, a]
                 x[i, a] += dt * v[i, a]
-            f2 = 0.0
-            if nsleep > 0:
-                f2 = f[i, 0] * f[i, 0] + f[i, 1] * f[i, 1] + f[i, 2] * f[i, 2]
             d2 = 0.0
             s2 = 0.0
             for a in range(3):
@@ -509,9 +496,6 @@ def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
                 dmax = d2
             if s2 > smax:
                 smax = s2
-            if nsleep > 0:
-                _sleep_or_wake(i, v, w, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, f2,
-                               gx * gx + gy * gy + gz * gz)
             if exit_step[i] == NO_EXIT:
                 # face code 2a (below lo) / 2a+1 (above hi) of the largest excursion
                 best = 0.0
@@ -530,6 +514,34 @@ def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
                     exit_face[i] = face
         chunk_max[c, 0] = dmax
         chunk_max[c, 1] = smax
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def sleep_pass(n, v, w, f, t, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, init, gx, gy, gz):
+    """Sleeping particles' bookkeeping after a drift made with ``init`` False (a pass of its
+    own, only when sleeping is on: the same test inside :func:`initial_integrate`, even behind
+    a flag, cost its pass without sleeping 8.3 -> 11.3 ns per particle, 10k bed, 1 thread, in
+    one process, best of 11).
+
+    ``quiet[i]`` counts the consecutive steps after whose drift free particle i moved slower
+    than sqrt(``sleep2``) [m s-1], in translation (|v|) and in rotation (|w| r, ``rad`` [m]),
+    with a net force (``f``, the force its kicks used) of at most ``SLEEP_NET_FORCE`` x its
+    weight (gravity ``gx, gy, gz``). When it reaches ``nsleep`` the particle falls asleep:
+    v = w = 0 and kick factors 0, so no kick and no drift moves it, and :func:`_list_forces`
+    skips its contacts with other sleeping (and frozen) particles. The force kernel marks it
+    woken (``nsleep + 1``) when an awake particle hits it; this pass then wakes it (counter 0,
+    kick factors back) without its having been kicked with the incomplete force of the step it
+    slept through: its first kick is the final half kick of the next step, after a force
+    evaluation with all its contacts. ``init``: then start the next force sum (what
+    :func:`initial_integrate` does with ``init``).
+    """
+    g2 = gx * gx + gy * gy + gz * gz
+    for i0 in prange(n):
+        i = np.uint64(i0)
+        f2 = f[i, 0] * f[i, 0] + f[i, 1] * f[i, 1] + f[i, 2] * f[i, 2]
+        _sleep_or_wake(i, v, w, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, f2, g2)
+        if init:
+            _start_sum(i, mass, f, t, gx, gy, gz)
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
@@ -558,9 +570,14 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi,
     for s in range(nsteps):
         step = step0 + s + 1
         # from the second step on, the previous step's final half kick is fused in here
-        initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
-                          exit_step, exit_face, chunk_max, rad, quiet, nsleep, sleep2, s > 0,
-                          True, gx, gy, gz)
+        if quiet is not None:  # (quiet None: pruned when Numba compiles)
+            initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
+                              exit_step, exit_face, chunk_max, s > 0, False)
+            sleep_pass(n, v, w, f, t, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, True,
+                       gx, gy, gz)
+        else:
+            initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
+                              exit_step, exit_face, chunk_max, s > 0, True, gx, gy, gz)
         dmax = 0.0
         smax = 0.0
         for c in range(chunk_max.shape[0]):

@@ -12,7 +12,7 @@ from .constants import (DEFAULT_MAX_OVERLAP, DEFAULT_SKIN_OVER_D, FACES, FLOAT, 
                         STATUS_STEP_GUARD)
 from .contact import P_YSTAR, Material, pair_coefficients
 from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
-                        initial_integrate, kick_factors, scratch)
+                        initial_integrate, kick_factors, scratch, sleep_pass)
 from .neighbors import (Grid, build_list, cell_of, counting_sort, entry_cost, entry_rows,
                         layer_units, permuted, remap_history)
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
@@ -60,7 +60,6 @@ class CheckpointError(ValueError):
 
 
 _EMPTY_REC = np.zeros((0, 3), FLOAT)
-_NO_QUIET = np.zeros(0, np.int32)
 
 
 def _sleep_setting(speed, time, dt):
@@ -318,6 +317,11 @@ class Simulation:
             self._hr[asleep] = 0.0
 
     @property
+    def _quiet(self):
+        """The kernels' sleep counters: None when sleeping is off (they compile without it)."""
+        return self.quiet if self.sleep_steps else None
+
+    @property
     def _sleep2(self) -> float:
         return float(self.sleep_speed) ** 2 if self.sleep_steps else 0.0
 
@@ -343,7 +347,7 @@ class Simulation:
                        self.histf, self.offw, self.nbw, self.roww, self.histw, self.units,
                        self.pff, self.pfw, self.g[0], self.g[1], self.g[2], self.dt, record, track,
                        self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC,
-                       self._scr, self._sci, self.quiet, self.sleep_steps, self._sleep2)
+                       self._scr, self._sci, self._quiet, self.sleep_steps, self._sleep2)
 
     def _finish_step(self, status, record=False):
         """Complete a step stopped after its drift: rebuild (or raise), forces, half kick.
@@ -385,14 +389,13 @@ class Simulation:
                            a["ovl"], self.xw, self.radw, a["off"], a["nb"], a["rows"], a["h"],
                            a["off0"], a["nb0"], a["rows0"], a["h0"], self._unitsw, self.pff,
                            self.pff, 0.0, 0.0, 0.0, self.dt, False, False, _EMPTY_REC,
-                           _EMPTY_REC, self._scr, self._sci, _NO_QUIET, 0, 0.0)
+                           _EMPTY_REC, self._scr, self._sci, None, 0, 0.0)
             a["f"][:] = 0.0  # frozen: forces discarded
             a["t"][:] = 0.0
         if self.integrate_frozen:
             initial_integrate(nw, a["x"], a["v"], a["w"], a["f"], a["t"], a["hm"], a["hr"],
                               a["mass"], self.xw, self.dt, self.step, self.lo, self.hi,
-                              a["exit_step"], a["exit_face"], self._chunk_max, self.radw,
-                              _NO_QUIET, 0, 0.0)
+                              a["exit_step"], a["exit_face"], self._chunk_max)
             final_integrate(nw, a["v"], a["w"], a["f"], a["t"], a["hm"], a["hr"])
 
     def _one_step(self, record):
@@ -400,9 +403,11 @@ class Simulation:
         n = self.n_free
         initial_integrate(n, self.x, self.v, self.w, self.f, self.t, self._hm, self._hr,
                           self.mass, self.x0, self.dt, self.step, self.lo, self.hi,
-                          self.exit_step, self.exit_face, self._chunk_max, self.radius,
-                          self.quiet, self.sleep_steps, self._sleep2, False, False, self.g[0],
-                          self.g[1], self.g[2])  # (gravity: only the sleep test reads it here)
+                          self.exit_step, self.exit_face, self._chunk_max)
+        if self.sleep_steps:
+            sleep_pass(n, self.v, self.w, self.f, self.t, self._hm, self._hr, self.mass,
+                       self.radius, self.dt, self.quiet, self.sleep_steps, self._sleep2, False,
+                       self.g[0], self.g[1], self.g[2])
         d2, s2 = self._chunk_max.max(axis=0) if n else (0.0, 0.0)
         guard2 = (0.5 * self.skin) ** 2
         status = (STATUS_STEP_GUARD if s2 > guard2 else
@@ -436,7 +441,7 @@ class Simulation:
                                 self.histf, self.offw, self.nbw, self.roww, self.histw,
                                 self.units, self.pff, self.pfw, self.g[0], self.g[1], self.g[2],
                                 self.dt, guard2, guard2, _EMPTY_REC, _EMPTY_REC, self._scr,
-                                self._sci, self.quiet, self.sleep_steps, self._sleep2)
+                                self._sci, self._quiet, self.sleep_steps, self._sleep2)
             self.step += s
             done += s
             self.particle_steps += s * n
