@@ -26,3 +26,4 @@ speed_vs_error:
     early_stop_window_t_star: [0.1, 0.5]
     early_stop_ke_ratio: [0.01]
     shell_rule: [level_set]
+    sleep_speed_over_sqrt_gd: [0]

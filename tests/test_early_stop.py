@@ -2,10 +2,12 @@
 a cell every powder particle leaves ("empty") and a closed shell none can leave ("arrested")."""
 
 import numpy as np
+import pytest
 import xarray as xr
 
 from test_resume import settings_for
-from tpmsflow.discharge import run_discharge
+from tpmsflow import params
+from tpmsflow.discharge import make_simulation, run_discharge
 
 D = 45e-6
 
@@ -43,11 +45,8 @@ def test_cell_that_empties_stops_as_empty():
     assert int(ds["exits"].values[-1, 4]) == len(pos)  # all through the bottom face
 
 
-def test_closed_shell_stops_as_arrested():
-    s = settings_for()
-    s.update(early_stop=True, early_stop_window_t_star=0.3,
-             duration=4.0 * (2 * s["L"] / 9.81) ** 0.5)
-    # powder inside a closed spherical shell of frozen spheres: nothing can leave
+def closed_shell():
+    """Powder (27 spheres) inside a closed spherical shell of frozen spheres: nothing can leave."""
     powder = lattice(3, 1.05 * D)
     rng = np.random.default_rng(0)
     u = rng.normal(size=(4000, 3))
@@ -59,8 +58,36 @@ def test_closed_shell_stops_as_arrested():
     shell = np.array(shell)
     pos = np.concatenate([powder, shell])
     kind = np.r_[np.zeros(len(powder)), np.ones(len(shell))]
+    return pos, kind
+
+
+def test_closed_shell_stops_as_arrested():
+    s = settings_for()
+    s.update(early_stop=True, early_stop_window_t_star=0.3,
+             duration=4.0 * (2 * s["L"] / 9.81) ** 0.5)
+    pos, kind = closed_shell()
     ds = run_discharge(synthetic_cell(pos, kind, s["L"]), s, 0.0, log=lambda m: None)
     assert ds.attrs["stop_reason"] == "arrested"
     assert np.all(ds["retention"].values == 1.0)
     assert ds["arrested"].values[-1] == 1 and ds["arrested_t_star"] < 4.0
     assert np.isfinite(ds["kinetic_energy"].values).all()
+
+
+def test_sleeping_option_reaches_the_engine():
+    """run.sleep_speed_over_sqrt_gd > 0 turns sleeping particles on in the discharge's engine
+    (speed x sqrt(g d), window x t*); part of the arrested powder sleeps and the run still stops as
+    arrested with everything retained."""
+    s = settings_for()
+    assert s["sleep_speed_over_sqrt_gd"] == 0  # off by default
+    pos, kind = closed_shell()
+    cell = synthetic_cell(pos, kind, s["L"])
+    assert make_simulation(cell, s, 0.0).sleep_steps == 0
+    s.update(early_stop=True, early_stop_window_t_star=0.3, sleep_speed_over_sqrt_gd=0.05,
+             sleep_window_t_star=0.05, duration=4.0 * params.time_scale(s["L"]))
+    sim = make_simulation(cell, s, 0.0)
+    assert sim.sleep_speed == pytest.approx(0.05 * np.sqrt(params.GRAVITY * s["d"]), rel=1e-12)
+    assert sim.sleep_steps == int(np.ceil(0.05 * params.time_scale(s["L"]) / s["dt"] - 1e-9))
+    sim.run(int(2.0 * params.time_scale(s["L"]) / s["dt"]))
+    assert sim.n_asleep > 0.3 * sim.n_free  # (12 of 27 when written)
+    ds = run_discharge(cell, s, 0.0, log=lambda m: None)
+    assert ds.attrs["stop_reason"] == "arrested" and np.all(ds["retention"].values == 1.0)

@@ -30,7 +30,7 @@ def test_plan_one_knob_at_a_time_with_finest_references(default_config):
     refs = {k: str(v) for k, v, _l, ref, _b in p.rows if ref}
     assert refs == {"dt": "5e-07", "L_over_d": "40", "skin_over_d": "0.1",
                     "early_stop_window_t_star": "2.0", "early_stop_ke_ratio": "0.001",
-                    "shell_rule": "level_set"}
+                    "shell_rule": "level_set", "sleep_speed_over_sqrt_gd": "0"}
     # the default config's value of every knob is the one shared base setting
     for knob, (path, *_rest) in sve.KNOBS.items():
         v = default_config
@@ -43,7 +43,10 @@ def test_plan_one_knob_at_a_time_with_finest_references(default_config):
     assert p.settings[sve.EARLY_STOP_SOURCE].overrides == {"early_stop_window_t_star": 2.0,
                                                           "early_stop_ke_ratio": 0.001}
     assert sorted(p.runs()) == sorted(["early_stop_ref", "dt0.5us", "dt2us", "dt4us", "L20", "L40",
-                                       "skin0.1", "shell_distance"])
+                                       "skin0.1", "shell_distance", "sleep0.01"])
+    sleep = p.config_of(default_config, "sleep0.01")
+    assert sleep["run"]["sleep_speed_over_sqrt_gd"] == 0.01
+    assert p.config_of(default_config, "base")["run"]["sleep_speed_over_sqrt_gd"] == 0  # off
     # each setting's config differs from the base in its knob only
     base = p.config_of(default_config, "base")
     dt2 = p.config_of(default_config, "dt2us")
@@ -142,7 +145,7 @@ def test_collect_measures_known_errors_and_noise(default_config):
               sample_interval_t_star=0.05)
     st["small"] = dict(dt=[5e-7, 1e-6], L_over_d=[30], skin_over_d=[0.15],
                        early_stop_window_t_star=[0.5], early_stop_ke_ratio=[0.01],
-                       shell_rule=["level_set"])
+                       shell_rule=["level_set"], sleep_speed_over_sqrt_gd=[0])
     cfg = tconfig.validate(cfg)
     p = sve.plan(cfg)
     grid = np.arange(81) * 0.05

@@ -234,7 +234,7 @@ def test_speed_vs_error_target(sweep):
     with xr.open_dataset(res / "speed_vs_error.nc") as ds:
         assert not variables.missing_metadata(ds)
         assert sorted(ds["setting"].values) == ["base", "dt2us", "early_stop_ref", "window0.1"]
-        assert ds.sizes["row"] == 8  # dt: 2, window: 2, L, skin, ke, shell: 1 each
+        assert ds.sizes["row"] == 9  # dt: 2, window: 2, L, skin, ke, shell, sleep: 1 each
         # the conservative run's own criterion is the base's (0.5 t*, 0.01): the base is that run
         np.testing.assert_array_equal(ds["retention"].sel(setting="base"),
                                       ds["retention"].sel(setting="early_stop_ref"))

@@ -141,6 +141,8 @@ def run_settings(cfg: dict) -> dict:
         "threads": cfg["run"]["threads"],
         "max_overlap_over_d": cfg["run"]["max_overlap_over_d"],
         "skin_over_d": cfg["run"]["skin_over_d"],
+        "sleep_speed_over_sqrt_gd": cfg["run"]["sleep_speed_over_sqrt_gd"],
+        "sleep_window_t_star": cfg["run"]["sleep_window_t_star"],
         "progress_interval": cfg["run"]["progress_interval"],
         "young": m["young"],
         "poisson": m["poisson"],

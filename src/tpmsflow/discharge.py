@@ -248,10 +248,16 @@ def make_simulation(cell: xr.Dataset, settings: dict, k_c: float, engine=None):
         friction=settings["friction"], cohesion=float(k_c),
     )
     skin = settings.get("skin_over_d")
+    sleep = {}
+    if settings.get("sleep_speed_over_sqrt_gd", 0.0) > 0:  # off unless asked for
+        sleep = {"sleep_speed": settings["sleep_speed_over_sqrt_gd"]
+                 * math.sqrt(params.GRAVITY * settings["d"]),
+                 "sleep_time": settings["sleep_window_t_star"] * params.time_scale(settings["L"])}
     return engine.Simulation(
         state, box_lo=(-a, -a, -a), box_hi=(a, a, a), material=mat, dt=settings["dt"],
         gravity=(0.0, 0.0, -params.GRAVITY), max_overlap=settings["max_overlap_over_d"],
         n_threads=settings["threads"], skin=None if skin is None else float(skin) * settings["d"],
+        **sleep,
     )
 
 

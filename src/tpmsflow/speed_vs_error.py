@@ -15,6 +15,8 @@ lacks it, so the base is always a row):
 - ``early_stop_window_t_star`` [1], finest = longest window;
 - ``early_stop_ke_ratio`` [1], finest = smallest kinetic-energy threshold;
 - ``shell_rule``: ``level_set`` (the paper's rule, the reference) or ``distance``.
+- ``sleep_speed_over_sqrt_gd`` [1], finest = 0 (sleeping particles off, the engine's default;
+  see ``tpmsflow.dem.Simulation``).
 
 The two early-stop knobs cost no extra runs: the stop rule of :func:`tpmsflow.discharge.run_discharge`
 reads only the retention samples (evacuated count, kinetic energy, particles inside), so a run
@@ -62,6 +64,8 @@ KNOBS = {
     "early_stop_ke_ratio": (("early_stop", "kinetic_energy_ratio"), "min", "1", "ke{:g}",
                             "early-stop KE threshold (m g d per particle)"),
     "shell_rule": (("shell", "rule"), "level_set", "-", "shell_{}", "shell rule"),
+    "sleep_speed_over_sqrt_gd": (("run", "sleep_speed_over_sqrt_gd"), "min", "1", "sleep{:g}",
+                                 "sleep speed / sqrt(g d) (0: off)"),
 }
 #: knobs evaluated by replaying the early stop on one conservative run
 REPLAYED = ("early_stop_window_t_star", "early_stop_ke_ratio")

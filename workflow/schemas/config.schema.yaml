@@ -192,6 +192,25 @@ properties:
         minimum: 0.02
         maximum: 1
         default: 0.15
+      sleep_speed_over_sqrt_gd:
+        description: >-
+          sleeping particles (an approximation, off with 0): a powder particle slower than this
+          x sqrt(g d) (and with a net force below half its weight) for sleep_window_t_star in a
+          row is no longer integrated and its contacts with other sleeping particles and the
+          shell are not evaluated, until a particle that fast hits it; what it costs in accuracy:
+          benchmarks/README.md, "Sleeping particles"
+        unit: "1"
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0
+      sleep_window_t_star:
+        description: how long a particle must stay slow before it sleeps (with sleeping on)
+        unit: "1"
+        type: number
+        exclusiveMinimum: 0
+        maximum: 10
+        default: 0.1
       checkpoint_interval:
         description: >-
           wall-clock interval between checkpoints of a discharge run (results/checkpoints/);
@@ -450,6 +469,14 @@ properties:
             uniqueItems: true
             items: {type: string, enum: [level_set, distance]}
             default: [level_set, distance]
+          sleep_speed_over_sqrt_gd:
+            description: sleep speeds over sqrt(g d) (0, sleeping off, is the reference)
+            unit: "1"
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, minimum: 0, maximum: 1}
+            default: [0, 0.01]
       full:
         <<: *knobs
         description: knob lists of the full grid (several hours on 2 cores; meant for a cluster)
@@ -502,3 +529,11 @@ properties:
             uniqueItems: true
             items: {type: string, enum: [level_set, distance]}
             default: [level_set, distance]
+          sleep_speed_over_sqrt_gd:
+            description: sleep speeds over sqrt(g d) (0, sleeping off, is the reference)
+            unit: "1"
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, minimum: 0, maximum: 1}
+            default: [0, 0.003, 0.01, 0.03]
