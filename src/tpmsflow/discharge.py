@@ -326,8 +326,10 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
         done = s.step / n_total if n_total else 1.0
         eta = el * (1 - done) / done if done > 0 else float("nan")
         ret = s.n_inside / n0 if n0 else 0.0
+        asleep = f"asleep = {s.n_asleep}  " if getattr(s, "sleep_steps", 0) else ""
         log(f"t* = {s.time / T:7.3f}  (step {s.step}/{n_total})  retention = {ret:.4f}  "
-            f"inside = {s.n_inside}  {rate:.3g} particle-steps/s  elapsed {_fmt_hms(el)}  ETA {_fmt_hms(eta)}")
+            f"inside = {s.n_inside}  {asleep}{rate:.3g} particle-steps/s  elapsed {_fmt_hms(el)}  "
+            f"ETA {_fmt_hms(eta)}")
 
     dump_every = int(settings.get("dump_every_samples", 0) or 0)
     box = ((-0.5 * L,) * 3, (0.5 * L,) * 3)

@@ -172,9 +172,10 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
     particle in a contact whose relative velocity exceeds sqrt(``wake2``) [m s-1] with an awake
     one is marked woken (``quiet = nsleep + 1``; it stays asleep for the rest of this force
     evaluation). ``quiet`` None (sleeping off): Numba compiles the kernel without any of this
-    (its dead-branch pruning of ``is None`` tests), the code of the engine without sleeping;
-    with a flag tested at run time instead, the force kernel took 64.0 -> 65.6 ns per particle
-    (10k bed) and 14.8 -> 15.8 ns (falling 10k lattice; 1 thread, in one process, best of 11).
+    (its dead-branch pruning of ``is None`` tests), i.e. the code of the engine without
+    sleeping. Measured against a copy of that engine in one process (1 thread, best of 11):
+    10k SJKR bed 69.4 / 69.7 ns per particle, falling 10k lattice 17.0 / 17.1 ns. (A copy is
+    the fair baseline: the installed package against a copy of itself differed by up to 4 %.)
 
     Measured (1 thread, alternating with the row-by-row scalar kernel it replaced, which
     evaluated each contact as its entry was met, branching on contact and on sliding):
@@ -415,7 +416,7 @@ SLEEP_NET_FORCE = 0.5
 
 @njit(inline="always")
 def _sleep_or_wake(i, v, w, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, f2, g2):
-    """The sleep counter of particle i after its drift (see :func:`initial_integrate`);
+    """The sleep counter of particle i after its drift (see :func:`sleep_pass`);
     ``f2`` = |net force|^2 of the forces its kicks used [N^2], ``g2`` = |g|^2 [m2 s-4]."""
     q = quiet[i]
     if q > nsleep:  # woken by the last force evaluation
@@ -519,9 +520,9 @@ def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
 @njit(parallel=True, cache=True, error_model="numpy")
 def sleep_pass(n, v, w, f, t, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, init, gx, gy, gz):
     """Sleeping particles' bookkeeping after a drift made with ``init`` False (a pass of its
-    own, only when sleeping is on: the same test inside :func:`initial_integrate`, even behind
-    a flag, cost its pass without sleeping 8.3 -> 11.3 ns per particle, 10k bed, 1 thread, in
-    one process, best of 11).
+    own, run only when sleeping is on: the same test inside :func:`initial_integrate`, behind a
+    run-time flag, made that pass without sleeping 8.3 -> 11.3 ns per particle, 10k bed,
+    1 thread, in one process, best of 11; as a pass of its own, 8.3 / 8.3 ns).
 
     ``quiet[i]`` counts the consecutive steps after whose drift free particle i moved slower
     than sqrt(``sleep2``) [m s-1], in translation (|v|) and in rotation (|w| r, ``rad`` [m]),
