@@ -182,7 +182,7 @@ class Simulation:
         self.ovl = np.zeros(n, FLOAT)
         self.exit_step = np.full(n, NO_EXIT, INDEX)
         self.exit_face = np.full(n, -1, np.int8)
-        # sleep counters (see integrate.initial_integrate); empty when sleeping is off
+        # sleep counters (see integrate.sleep_pass); empty when sleeping is off
         self.quiet = np.zeros(n if self.sleep_steps else 0, np.int32)
         self._chunk_max = np.zeros((N_CHUNKS, 2), FLOAT)
         # removed particles' exit records
