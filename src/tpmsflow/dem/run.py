@@ -127,9 +127,11 @@ class Simulation:
         slower than ``sleep_speed`` [m s-1] (|v| and |w| r) for ``sleep_time`` [s] in a row
         falls asleep: v = w = 0, not integrated, and its contacts with other sleeping or frozen
         particles are not evaluated (their springs kept), until an awake particle hits it
-        faster than ``sleep_speed``. An approximation (a sleeping particle is a wall to an
-        awake slow one): what it costs in accuracy is measured in ``benchmarks/README.md``
-        ("Sleeping particles") before anyone turns it on.
+        faster than ``sleep_speed``. The net force must also be at most half the particle's
+        weight (``integrate.SLEEP_NET_FORCE``), so a particle in free fall never sleeps (and,
+        without gravity, only one with no force on it at all). An approximation (a sleeping
+        particle is a wall to an awake slow one): what it costs in accuracy is measured in
+        ``benchmarks/README.md`` ("Sleeping particles") before anyone turns it on.
     """
 
     def __init__(self, state: State, box_lo, box_hi, material: Material | None = None,
