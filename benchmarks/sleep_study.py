@@ -7,7 +7,9 @@ study's k_c = 0 and 35 kJ/m3.
     python benchmarks/sleep_study.py --jobs 2          # -> results/sleep_study/sleep_study.md
 
 Runs are single-threaded, ``--jobs`` side by side; finished runs are kept (a rerun only does the
-missing ones). The cells must exist (``snakemake --cores 2`` makes them for seeds 1 and 2).
+missing ones). The cells must exist: ``snakemake --cores 2`` makes seeds 1 and 2, and
+``snakemake --cores 2 results/cells/{schwarz_p,gyroid}_L30_seed3_level_set.nc`` the third
+(54 runs, ~15 min on 2 cores on 2026-12-16).
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ def main(argv=None):
                     help="sleep speeds over sqrt(g d) [1]; 0 (off) is the reference")
     ap.add_argument("--k-c", type=float, nargs="+", default=[0, 25, 35], help="[kJ m-3]")
     ap.add_argument("--geometries", nargs="+", default=["schwarz_p", "gyroid"])
-    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--duration", type=float, default=8.25, help="[t*]")
     ap.add_argument("--cells", default=str(ROOT / "results" / "cells"))
     ap.add_argument("--out", default=str(ROOT / "results" / "sleep_study"))
@@ -87,8 +89,10 @@ def main(argv=None):
             sys.exit(f"missing cell {cell_path}: run `snakemake --cores 2` (or its cells) first")
         if not Path(path).exists():
             jobs.append((label, g, kc, seed, path, str(cell_path), plan.config_of(cfg, label)))
-    # the slow cases first, so that the two workers finish together
-    jobs.sort(key=lambda j: (-float(j[2]) if float(j[2]) not in (35.0,) else 0, j[1]))
+    # the slow cases first, so that the workers finish together: the strongest cohesion
+    # arrests early (last), the others by decreasing k_c (partial arrest runs longest)
+    kmax = max(float(k) for k in args.k_c)
+    jobs.sort(key=lambda j: (float(j[2]) == kmax, -float(j[2]), j[1]))
     print(f"{len(paths)} runs, {len(jobs)} to do, {args.jobs} at a time", flush=True)
     t0 = time.perf_counter()
     with mp.get_context("spawn").Pool(args.jobs) as pool:
