@@ -23,11 +23,11 @@
 #   35 kJ m-3 (the paper's two detailed cases), two packing seeds for a first spread.
 # - Justified by the speed-vs-error study (results/speed_vs_error.md, README "Speed against
 #   error"; 3 seeds, errors against each knob's finest value beside the seed-to-seed noise floor):
-#   dt = 1 us is within the noise floor of 0.5 us (one metric at 2.6x a small floor) at half the
+#   dt = 1 us is within the noise floor of 0.5 us (worst metric at 0.92 of it) at half the
 #   cost, and keeps a 2x margin from 4 us, which silently loses cohesive arrest; skin 0.15 d costs
 #   the same as 0.1 d with the same answer; the 0.5 t* early-stop window matches a 2 t* window
-#   (0.06 of the floor) at 1.65x less cost. L = 30 d is NOT converged (L = 40 d differs by many
-#   noise floors, e.g. Schwarz-P k_c = 0 t50* 2.15 vs 1.64) but costs 4.9x less: a screening size.
+#   (0.06 of the floor) at 1.6x less cost. L = 30 d is NOT converged (L = 40 d differs by many
+#   noise floors, e.g. Schwarz-P k_c = 0 t50* 2.15 vs 1.64) but costs 5.5x less: a screening size.
 geometries: [schwarz_p, gyroid]
 k_c: [0, 35]          # kJ m-3
 L_over_d: 30          # paper: 100
