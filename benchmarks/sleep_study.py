@@ -15,7 +15,9 @@ missing ones). The cells must exist: ``snakemake --cores 2`` makes seeds 1 and 2
 from __future__ import annotations
 
 import argparse
+import functools
 import multiprocessing as mp
+import operator
 import sys
 import time
 from pathlib import Path
@@ -25,18 +27,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def study_config(args):
     from tpmsflow import config as tconfig
+    from tpmsflow import speed_vs_error as sve
 
     cfg = tconfig.load(ROOT / "config" / "config.yaml")
     st = cfg["speed_vs_error"]
     st.update(geometries=list(args.geometries), k_c=list(args.k_c), seeds=list(args.seeds),
               duration_t_star=args.duration, grid="small")
-    run = cfg["run"]
-    st["small"] = {"dt": [run["dt"]], "L_over_d": [cfg["L_over_d"]],
-                   "skin_over_d": [run["skin_over_d"]],
-                   "early_stop_window_t_star": [cfg["early_stop"]["window_t_star"]],
-                   "early_stop_ke_ratio": [cfg["early_stop"]["kinetic_energy_ratio"]],
-                   "shell_rule": [cfg["shell"]["rule"]],
-                   "sleep_speed_over_sqrt_gd": list(args.values)}
+    # every other knob held at the default config's value (its config path: sve.KNOBS)
+    st["small"] = {k: [functools.reduce(operator.getitem, path, cfg)]
+                   for k, (path, *_rest) in sve.KNOBS.items()}
+    st["small"]["sleep_speed_over_sqrt_gd"] = list(args.values)
     return tconfig.validate(cfg)
 
 

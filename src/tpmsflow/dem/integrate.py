@@ -203,21 +203,16 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
         ke = min(kb + BATCH, k1)
         # (1) distance tests, (2) the contacts' entries compacted (branch-free)
         cnt = 0
-        if quiet is not None and not record:
-            for q0 in range(kb, ke):
-                q = np.uint64(q0)
-                i = np.uint64(rows[q])
-                j = np.uint64(nb[q])
-                si[_K, cnt] = q0
-                cnt += int(_near(x, i, xs, j, rad[i] + rads[j])) * (
-                    1 - int(_both_asleep(quiet, i, j, nsleep, frozen)))
-        else:
-            for q0 in range(kb, ke):
-                q = np.uint64(q0)
-                i = np.uint64(rows[q])
-                j = np.uint64(nb[q])
-                si[_K, cnt] = q0
-                cnt += int(_near(x, i, xs, j, rad[i] + rads[j]))
+        for q0 in range(kb, ke):
+            q = np.uint64(q0)
+            i = np.uint64(rows[q])
+            j = np.uint64(nb[q])
+            si[_K, cnt] = q0
+            near = int(_near(x, i, xs, j, rad[i] + rads[j]))
+            if quiet is not None:  # (pruned when sleeping is off)
+                if not record:
+                    near *= 1 - int(_both_asleep(quiet, i, j, nsleep, frozen))
+            cnt += near
         # (3) gather
         for c0 in range(cnt):
             c = np.uint64(c0)
