@@ -276,6 +276,59 @@ def test_force_units_balance_cost_not_count():
     assert count[: m // 2 - 1].mean() > 1.5 * count[m // 2 + 1:].mean()
 
 
+def _sorted_start(sim):
+    from tpmsflow.dem.constants import INDEX
+    from tpmsflow.dem.neighbors import cell_of, counting_sort
+    cells = np.empty(sim.n_free, INDEX)
+    cell_of(sim.x, sim.grid.lo, sim.grid.h, sim.grid.nc, cells)
+    order, start = counting_sort(cells, np.ones(sim.n_free, np.bool_), sim._ncell)
+    assert np.array_equal(order, np.arange(sim.n_free))  # called right after a rebuild
+    return start
+
+
+def test_force_units_balance_two_threads():
+    """The engine's units split the force kernel's work (particles + entries) evenly among 2
+    threads in both phases, where whole z-layers cannot (a bed of ~21 layers of cells: one
+    layer per unit leaves one thread 14 % more than the mean), and they are race-free."""
+    from tpmsflow.dem.constants import N_UNITS
+    from tpmsflow.dem.neighbors import entry_cost, layer_units, units_balance
+    st, lo, hi = dense_pack(2000)
+    sim = Simulation(st, lo, hi, Material(cohesion=35e3), dt=1e-6)
+    sim.run(400)
+    sim._rebuild()
+    cost = entry_cost(sim.offf, sim.offw)
+    layers = layer_units(_sorted_start(sim), sim.grid.nc, N_UNITS, cost)
+    assert units_balance(layers, cost, 2) < 0.9  # the scene is one where layers are coarse
+    assert units_balance(sim.units, cost, 2) > 0.99
+    assert units_balance(sim.units, cost, 4) >= units_balance(layers, cost, 4)
+    unit_of = np.searchsorted(sim.units, np.arange(sim.n_free), side="right") - 1
+    rows = np.repeat(np.arange(sim.n_free), np.diff(sim.offf))
+    du = unit_of[sim.nbf] - unit_of[rows]
+    assert du.min() >= 0 and du.max() <= 1
+
+
+def test_force_units_never_race():
+    """Equal-work cuts are pushed back where a unit's rows reach past the next unit: a list in
+    which every row pairs with the particle ``span`` ahead (up to a layer of 40 particles, as
+    a grid allows; 64 equal units would hold 19) gets units whose pairs join unit u or u + 1
+    only, and still splits the work evenly in two in both phases."""
+    from tpmsflow.dem.neighbors import force_units, units_balance
+    n, nz = 1200, 30
+    start = np.linspace(0, n, nz + 1).astype(np.int64)  # 1 cell per layer, 40 particles each
+    nc = np.array([1, 1, nz], np.int64)
+    for span in (1, 10, 25, 40):
+        i = np.arange(n - span)
+        offf = np.concatenate([[0], np.cumsum(np.r_[np.ones(n - span), np.zeros(span)])]).astype(np.int64)
+        nbf = (i + span).astype(np.int32)
+        cost = np.arange(n + 1, dtype=np.int64) + offf
+        b = force_units(start, nc, 64, cost, offf, nbf)
+        assert b[0] == 0 and b[-1] == n and np.all(np.diff(b) >= 0)
+        unit_of = np.searchsorted(b, np.arange(n), side="right") - 1
+        du = unit_of[nbf] - unit_of[i]
+        assert du.min() >= 0 and du.max() <= 1, span
+        assert units_balance(b, cost, 2) > 0.99 and b.size - 1 >= 8, span
+
+
 @pytest.mark.parametrize("cap", ["last build", "overflowing"])
 def test_rebuilt_lists_exact(monkeypatch, cap):
     """Lists rebuilt on a dense settling bed equal brute force, both through the one-scan

@@ -23,7 +23,7 @@ from numba import njit, prange
 from .constants import (BATCH, N_CHUNKS, NO_EXIT, STATUS_DONE, STATUS_REBUILD,
                         STATUS_STEP_GUARD)
 from .contact import P_GN, P_GSTAR, P_GT, P_KC, P_MU, P_YSTAR, pair_force
-from .neighbors import _near, work_before
+from .neighbors import _near, unit_group, work_before
 
 
 @njit(cache=True)
@@ -323,8 +323,7 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nb
         for uu in range(nph):
             u = 2 * uu + phase
             c = _unit_cost(u, units, offf, offw)
-            # unit uu goes to the group in which the middle of its work falls
-            grp = min((ng * (2 * done + c)) // (2 * total), ng - 1) if total > 0 else 0
+            grp = unit_group(ng, done, c, total)
             done += c
             if grp != g:
                 continue
@@ -349,7 +348,7 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
 
     Free-free pairs come from the half list (each evaluated once; the force on j is the exact
     negative of the force on i, so Newton's third law holds bitwise); ``units`` (see
-    :func:`~tpmsflow.dem.neighbors.layer_units`) are processed even ones in parallel, then odd
+    :func:`~tpmsflow.dem.neighbors.force_units`) are processed even ones in parallel, then odd
     ones, so the sum on each particle is taken in the same order for any thread count.
     When ``record`` is true, ``recf[k]``/``recw[k]`` get (delta [m], normal force [N], |F| [N])
     of list entry k (delta = 0 for entries not in contact). ``rowf``/``roww``: the row (free

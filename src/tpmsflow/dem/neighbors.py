@@ -5,12 +5,13 @@ under i, in the spatially sorted order), and free-frozen (``nbw``), listed under
 particle. Frozen particles are binned once into their own grid at set-up; frozen-frozen pairs
 never appear.
 
-The half list is paired with a split of the sorted particles into *units* of whole z-layers of
-cells (:func:`layer_units`): a pair of unit u joins particles of unit u or the first layer of
-unit u + 1, so units of equal parity never write the same particle and the force kernel runs
-even units in parallel, then odd ones, race-free and with a summation order that does not depend
-on the number of threads. The units are split by work (particles + list entries,
-:func:`entry_cost`), not by particle count.
+The half list is paired with a split of the sorted particles into *units* (:func:`force_units`:
+whole z-layers of cells, :func:`layer_units`, or equal shares of work cut at any particle where
+that balances the threads better): a pair of unit u joins particles of unit u or unit u + 1, so
+units of equal parity never write the same particle and the force kernel runs even units in
+parallel, then odd ones, race-free and with a summation order that does not depend on the number
+of threads. The units are split by work (particles + list entries, :func:`entry_cost`), not by
+particle count.
 
 The grid covers the box plus a margin; particles outside it are clamped into the edge cells,
 which is safe because clamping never increases the index distance between two particles.
@@ -290,6 +291,136 @@ def layer_units(start, nc, n_units, cost):
         bounds[u] = start[layer * nxy]
     bounds[m] = n
     return bounds
+
+
+#: thread counts whose balance :func:`force_units` compares, most important first (2: the
+#: development machines and CI); the units never depend on the thread count actually used
+BALANCE_THREADS = (2, 4, 8)
+#: efficiencies closer than this count as equal (the next thread count decides)
+BALANCE_TOL = 0.005
+
+
+@njit(inline="always")
+def unit_group(ng, done, c, total):
+    """The group (of ``ng``) that gets a unit of work ``c`` when the phase's units before it
+    hold ``done`` of the phase's ``total``: the group in which the middle of its work falls
+    (the force kernel's rule, :func:`~tpmsflow.dem.integrate._unit_forces`, which calls this:
+    touch integrate.py after editing it)."""
+    return min((ng * (2 * done + c)) // (2 * total), ng - 1) if total > 0 else 0
+
+
+@njit(cache=True)
+def units_balance(bounds, cost, g, load=None):
+    """Efficiency of the force kernel's split of ``bounds`` among ``g`` threads, by the work
+    measure ``cost`` (:func:`entry_cost`): the phases' total work over g x the sum of the two
+    phases' largest group (1 = every thread equally busy in both phases)."""
+    nu = bounds.shape[0] - 1
+    if load is None:
+        load = np.zeros(g, INDEX)
+    worst = 0
+    for phase in range(2):
+        nph = (nu - phase + 1) // 2
+        ng = min(g, nph)
+        if ng == 0:
+            continue
+        total = 0
+        for uu in range(nph):
+            u = 2 * uu + phase
+            total += cost[bounds[u + 1]] - cost[bounds[u]]
+        load[:ng] = 0
+        done = 0
+        for uu in range(nph):
+            u = 2 * uu + phase
+            c = cost[bounds[u + 1]] - cost[bounds[u]]
+            load[unit_group(ng, done, c, total)] += c
+            done += c
+        worst += load[:ng].max()
+    all_work = cost[bounds[nu]] - cost[bounds[0]]
+    return all_work / (g * worst) if worst > 0 else 1.0
+
+
+@njit(cache=True)
+def row_reach(offf, nbf):
+    """``reach[k]`` (n + 1,): one past the largest particle that a row < k pairs with in the
+    half list (at least k): the rows of a unit ending at k write no particle at or beyond it."""
+    n = offf.shape[0] - 1
+    reach = np.empty(n + 1, INDEX)
+    reach[0] = 0
+    r = 0
+    for i in range(n):
+        r = max(r, i + 1)
+        for k in range(offf[i], offf[i + 1]):
+            r = max(r, nbf[k] + 1)
+        reach[i + 1] = r
+    return reach
+
+
+@njit(inline="always")
+def _better(eff, best):
+    """``eff`` beats ``best``: at the first thread count where they differ by more than
+    ``BALANCE_TOL`` it is the higher one."""
+    for q in range(eff.shape[0]):
+        if eff[q] > best[q] + BALANCE_TOL:
+            return True
+        if eff[q] < best[q] - BALANCE_TOL:
+            return False
+    return False
+
+
+@njit(cache=True)
+def force_units(start, nc, n_units, cost, offf, nbf):
+    """The force kernel's units: the split of the sorted particles that balances the threads
+    best (:func:`units_balance` for 2 threads, then 4, then 8: ``BALANCE_THREADS``) among
+
+    - :func:`layer_units` (whole z-layers of cells, always race-free), and
+    - m = ``n_units`` .. 2 units of *equal work* cut at any particle (the first particle at
+      or past each share of ``cost``), each bound pushed back as far as race-freedom needs:
+      the rows of unit u must pair with no particle of unit u + 2 or beyond (``row_reach``),
+      so every unit is about as long as a layer plus a row of cells at least;
+
+    ties (within ``BALANCE_TOL`` for every thread count) go to the layer split, then to more
+    units. Depends only on the particles and their
+    list (never on the thread count), so results stay bitwise the same for any thread count.
+
+    Why: whole layers are coarse where a grid has few of them. The 10k falling lattice of
+    ``compare_peers.py`` (layers alternately 338 and 676 particles) gave 2 threads 0.92-0.96
+    of even work; equal-work units 1.00 (8 or 12 units), likewise the 10k SJKR bed (0.94 ->
+    1.00) and the L = 40 d discharge cell (0.90-0.95 -> 1.00 while more than a fifth of it
+    is full); 4 threads 0.75-0.86 -> 0.75-1.00.
+    """
+    best = layer_units(start, nc, n_units, cost)
+    n = start[-1]
+    if n == 0 or cost[n] == 0:
+        return best
+    nth = len(BALANCE_THREADS)
+    best_eff = np.empty(nth)
+    eff = np.empty(nth)
+    load = np.empty(max(BALANCE_THREADS), INDEX)
+    b = np.empty(n_units + 1, INDEX)
+    for q in range(nth):
+        best_eff[q] = units_balance(best, cost, BALANCE_THREADS[q], load)
+    reach = row_reach(offf, nbf)
+    for m in range(n_units, 1, -1):
+        b = b[:m + 1]
+        b[0] = 0
+        b[m] = n
+        for u in range(1, m):
+            b[u] = np.searchsorted(cost, (cost[n] * u) // m)
+            if u >= 2:  # pushed back where unit u - 2 would reach past it
+                b[u] = min(max(b[u], reach[b[u - 1]]), n)
+        ok = True  # (true by construction; checked, as the kernel's race-freedom rests on it)
+        for u in range(m - 1):
+            if reach[b[u + 1]] > b[u + 2]:
+                ok = False
+                break
+        if not ok:
+            continue
+        for q in range(nth):
+            eff[q] = units_balance(b, cost, BALANCE_THREADS[q], load)
+        if _better(eff, best_eff):
+            best = b.copy()
+            best_eff[:] = eff
+    return best
 
 
 @njit(inline="always")

@@ -14,7 +14,7 @@ from .contact import P_YSTAR, Material, pair_coefficients
 from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
                         initial_integrate, kick_factors, scratch, sleep_pass)
 from .neighbors import (Grid, build_list, cell_of, counting_sort, entry_cost, entry_rows,
-                        layer_units, permuted, remap_history)
+                        force_units, layer_units, permuted, remap_history)
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
 from .state import State
 
@@ -298,7 +298,7 @@ class Simulation:
                                _row_cap(self.offf))
         offw, nbw = build_list(self.x, self.radius, self.xw, self.radw, self._startw, g,
                                self.skin, False, _row_cap(self.offw))
-        self.units = layer_units(start, g.nc, N_UNITS, entry_cost(offf, offw))
+        self.units = force_units(start, g.nc, N_UNITS, entry_cost(offf, offw), offf, nbf)
         histf = np.empty((nbf.size, 3), FLOAT)
         histw = np.empty((nbw.size, 3), FLOAT)
         remap_history(order, offf, nbf, self.offf, self.nbf, self.histf, True, histf)
