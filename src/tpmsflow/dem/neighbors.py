@@ -382,11 +382,14 @@ def force_units(start, nc, n_units, cost, offf, nbf):
     units. Depends only on the particles and their
     list (never on the thread count), so results stay bitwise the same for any thread count.
 
-    Why: whole layers are coarse where a grid has few of them. The 10k falling lattice of
-    ``compare_peers.py`` (layers alternately 338 and 676 particles) gave 2 threads 0.92-0.96
-    of even work; equal-work units 1.00 (8 or 12 units), likewise the 10k SJKR bed (0.94 ->
-    1.00) and the L = 40 d discharge cell (0.90-0.95 -> 1.00 while more than a fifth of it
-    is full); 4 threads 0.75-0.86 -> 0.75-1.00.
+    Why: whole layers are coarse where a grid has few of them. Balance for 2 threads (work of
+    the busiest thread against the even share): 10k falling lattice of ``compare_peers.py``
+    (layers alternately 338 and 676 particles) 0.92 with layer units, 1.00 with the chosen 8;
+    10k SJKR bed 0.94 -> 1.00; L = 40 d discharge cell 0.89-0.95 -> 1.00 (see
+    benchmarks/README.md, 2026-12-17). Measured (falling 10k, whole runs, two copies of the
+    package alternating in one process, medians of 5-11 rounds): 2 threads +2 to +12 %,
+    1 thread unchanged; the L = 40 d cell on 2 threads unchanged within noise. Cost: 0.43 ms
+    per rebuild at 10k, 13.7 ms at 10^6 (1.3 % of the rebuild).
     """
     best = layer_units(start, nc, n_units, cost)
     n = start[-1]
