@@ -27,8 +27,10 @@ DEFAULT_MAX_OVERLAP = 0.15
 #: so that the reduction does not depend on how many threads run it
 N_CHUNKS = 64
 
-#: most z-layer units of the half-list force kernel (one layer each when the grid has fewer
-#: layers); fixed, not the thread count, so that the summation order does not depend on it.
+#: most units of the half-list force kernel (``neighbors.force_units``: whole z-layers, one
+#: each when the grid has fewer, or equal-work units cut at any particle where those balance
+#: the threads better); fixed, not the thread count, so that the summation order does not
+#: depend on it. The figures below are those of the layer units (2026-12-16).
 #: Even units run in parallel, then odd ones, each phase's units dealt to the threads in
 #: groups of about equal work (integrate._unit_forces). Measured on the 10k falling lattice
 #: (35 layers, 1-3 per unit at 16), force kernel alone, 1 / 2 threads, 12 alternating rounds:

@@ -437,7 +437,7 @@ def work_before(k, offf, offw):
 @njit(cache=True)
 def entry_cost(offf, offw):
     """``work_before`` of every k in 0..n, int64 (n + 1,): the running cost that
-    :func:`layer_units` splits."""
+    :func:`force_units` (and :func:`layer_units`) split."""
     out = np.empty(offf.shape[0], INDEX)
     for k in range(offf.shape[0]):
         out[k] = work_before(k, offf, offw)
