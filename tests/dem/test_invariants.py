@@ -307,6 +307,64 @@ def test_force_units_balance_two_threads():
     assert du.min() >= 0 and du.max() <= 1
 
 
+def _landing_lattice(steps=3500):
+    """A 3000-sphere lattice (spacing 1.08 d) fallen onto its frozen floor for ``steps``
+    steps: contacts in the lowest layers only (the 10k falling scene of compare_peers.py in
+    small), freshly rebuilt."""
+    import sys, pathlib
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "benchmarks"))
+    from scenes import settling_pack
+    st, lo, hi = settling_pack(3000)
+    sim = Simulation(st, lo, hi, Material(), dt=1e-6)
+    sim.run(steps)
+    sim._rebuild()
+    return sim
+
+
+def test_work_cost_counts_contacts():
+    """The work measure of the force units is particles + list entries + CONTACT_WORK per entry
+    whose pair overlaps: checked against the overlaps computed here with numpy and against
+    the contacts the force kernel itself records at the same positions."""
+    from tpmsflow.dem.neighbors import CONTACT_WORK, work_cost
+    sim = _landing_lattice()
+    n = sim.n_free
+    rows_f = np.repeat(np.arange(n), np.diff(sim.offf))
+    rows_w = np.repeat(np.arange(n), np.diff(sim.offw))
+    ov_f = (np.linalg.norm(sim.x[rows_f] - sim.x[sim.nbf], axis=1)
+            < sim.radius[rows_f] + sim.radius[sim.nbf])
+    ov_w = (np.linalg.norm(sim.x[rows_w] - sim.xw[sim.nbw], axis=1)
+            < sim.radius[rows_w] + sim.radw[sim.nbw])
+    per_row = (np.bincount(rows_f[ov_f], minlength=n) + np.bincount(rows_w[ov_w], minlength=n))
+    assert 100 < per_row.sum() < 0.5 * (sim.nbf.size + sim.nbw.size)  # some contacts, not all
+    expect = (np.arange(n + 1) + sim.offf + sim.offw
+              + CONTACT_WORK * np.concatenate([[0], np.cumsum(per_row)]))
+    cost = work_cost(sim.x, sim.radius, sim.xw, sim.radw, sim.offf, sim.nbf, sim.offw, sim.nbw)
+    assert CONTACT_WORK > 0 and np.array_equal(cost, expect)
+    sim._forces(record=True)
+    c = sim.contacts()
+    assert c["overlap"].size == per_row.sum() and np.all(c["overlap"] > 0)
+    assert np.array_equal(sim.uwork, np.diff(cost[sim.units]))
+
+
+def test_force_units_balance_contacts():
+    """Where the contacts crowd into the lowest layers (a lattice landing on its floor), the
+    engine's units split the work *with* the contacts evenly among 2 threads in both phases,
+    where units that balance particles and entries alone leave one thread more than 10 %
+    over the even share; still race-free."""
+    from tpmsflow.dem.constants import N_UNITS
+    from tpmsflow.dem.neighbors import entry_cost, force_units, units_balance, work_cost
+    sim = _landing_lattice()
+    cost = work_cost(sim.x, sim.radius, sim.xw, sim.radw, sim.offf, sim.nbf, sim.offw, sim.nbw)
+    by_entries = force_units(_sorted_start(sim), sim.grid.nc, N_UNITS,
+                             entry_cost(sim.offf, sim.offw), sim.offf, sim.nbf)
+    assert units_balance(by_entries, cost, 2) < 0.9
+    assert units_balance(sim.units, cost, 2) > 0.99
+    unit_of = np.searchsorted(sim.units, np.arange(sim.n_free), side="right") - 1
+    rows = np.repeat(np.arange(sim.n_free), np.diff(sim.offf))
+    du = unit_of[sim.nbf] - unit_of[rows]
+    assert du.min() >= 0 and du.max() <= 1
+
+
 def test_force_units_never_race():
     """Equal-work cuts are pushed back where a unit's rows reach past the next unit: a list in
     which every row pairs with the particle ``span`` ahead (up to a layer of 40 particles, as

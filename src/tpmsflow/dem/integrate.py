@@ -23,7 +23,7 @@ from numba import njit, prange
 from .constants import (BATCH, N_CHUNKS, NO_EXIT, STATUS_DONE, STATUS_REBUILD,
                         STATUS_STEP_GUARD)
 from .contact import P_GN, P_GSTAR, P_GT, P_KC, P_MU, P_YSTAR, pair_force
-from .neighbors import _near, unit_group, work_before
+from .neighbors import _near, unit_group
 
 
 @njit(cache=True)
@@ -278,22 +278,17 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
                 _record(rec, k, s, c)
 
 
-@njit(inline="always")
-def _unit_cost(u, units, offf, offw):
-    """Work of unit u for the split among threads (the measure the units balance)."""
-    return work_before(units[u + 1], offf, offw) - work_before(units[u], offf, offw)
-
-
 @njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
-def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf,
-                 histf, offw, nbw, roww, histw, pff, pfw, dt, record, track, recf, recw,
+def _unit_forces(phase, units, uwork, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf,
+                 rowf, histf, offw, nbw, roww, histw, pff, pfw, dt, record, track, recf, recw,
                  scr, sci, quiet, nsleep, wake2):
     """Contacts of the units of one parity (``phase``): units 2u + phase never write the same
     particle, so they run in parallel; a unit's rows are contiguous, so its free-free and its
     free-frozen entries are two entry ranges.
 
     The phase's units are dealt to ``G`` = min(scratch slots, units) groups of consecutive
-    units with about equal work (particles + entries: :func:`_unit_cost`), one group per
+    units with about equal work (``uwork[u]``: particles, entries and contacts, see
+    :func:`~tpmsflow.dem.neighbors.work_cost`; it only decides who evaluates a unit), one group per
     thread (the caller gives one slot per thread: :func:`scratch`; Numba's
     ``get_num_threads()`` here would stop the kernels from being cached), each with its own
     scratch blocks ``scr[g]``, ``sci[g]``. Which thread evaluates a unit changes neither what
@@ -315,14 +310,14 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nb
     ng = min(scr.shape[0], nph)
     total = 0
     for uu in range(nph):
-        total += _unit_cost(2 * uu + phase, units, offf, offw)
+        total += uwork[2 * uu + phase]
     for g in prange(ng):
         s = scr[g]
         si = sci[g]
         done = 0  # work of the phase's units before uu
         for uu in range(nph):
             u = 2 * uu + phase
-            c = _unit_cost(u, units, offf, offw)
+            c = uwork[u]
             grp = unit_group(ng, done, c, total)
             done += c
             if grp != g:
@@ -338,7 +333,7 @@ def _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nb
 @njit(cache=True)
 def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
                    xw, radw,
-                   offf, nbf, rowf, histf, offw, nbw, roww, histw, units,
+                   offf, nbf, rowf, histf, offw, nbw, roww, histw, units, uwork,
                    pff, pfw, gx, gy, gz, dt, record, track, recf, recw, scr, sci, quiet, nsleep,
                    wake2, init=True):
     """Forces f [N] and torques t [N m] on the n free particles; with ``track``,
@@ -349,7 +344,9 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     Free-free pairs come from the half list (each evaluated once; the force on j is the exact
     negative of the force on i, so Newton's third law holds bitwise); ``units`` (see
     :func:`~tpmsflow.dem.neighbors.force_units`) are processed even ones in parallel, then odd
-    ones, so the sum on each particle is taken in the same order for any thread count.
+    ones, so the sum on each particle is taken in the same order for any thread count;
+    ``uwork`` (m,) int64: the work of each unit, by which they are dealt to the threads
+    (:func:`~tpmsflow.dem.neighbors.unit_work`; any values give the same result bitwise).
     When ``record`` is true, ``recf[k]``/``recw[k]`` get (delta [m], normal force [N], |F| [N])
     of list entry k (delta = 0 for entries not in contact). ``rowf``/``roww``: the row (free
     particle) of each list entry (:func:`~tpmsflow.dem.neighbors.entry_rows`); ``scr``,
@@ -375,9 +372,9 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     if init:
         _init_forces(n, mass, f, t, ovl, gx, gy, gz, track)
     for phase in range(2):
-        _unit_forces(phase, units, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf,
-                     histf, offw, nbw, roww, histw, pff, pfw, dt, record, track, recf, recw,
-                     scr, sci, quiet, nsleep, wake2)
+        _unit_forces(phase, units, uwork, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf,
+                     rowf, histf, offw, nbw, roww, histw, pff, pfw, dt, record, track, recf,
+                     recw, scr, sci, quiet, nsleep, wake2)
 
 
 def scratch(slots):
@@ -554,7 +551,7 @@ def final_integrate(n, v, w, f, t, hm, hr):
 @njit(cache=True)
 def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi, exit_step,
             exit_face, chunk_max, xw, radw, offf, nbf, rowf, histf, offw, nbw, roww, histw, units,
-            pff, pfw, gx, gy, gz, dt, rebuild_d2, guard_s2, recf, recw, scr, sci, quiet, nsleep,
+            uwork, pff, pfw, gx, gy, gz, dt, rebuild_d2, guard_s2, recf, recw, scr, sci, quiet, nsleep,
             sleep2):
     """Run up to ``nsteps`` whole steps without leaving compiled code.
 
@@ -583,8 +580,8 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi,
         if dmax > rebuild_d2:
             return s + 1, STATUS_REBUILD
         compute_forces(n, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf, histf,
-                       offw, nbw, roww, histw, units, pff, pfw, gx, gy, gz, dt, False, False,
-                       recf, recw, scr, sci, quiet, nsleep, sleep2, False)
+                       offw, nbw, roww, histw, units, uwork, pff, pfw, gx, gy, gz, dt, False,
+                       False, recf, recw, scr, sci, quiet, nsleep, sleep2, False)
     if nsteps > 0:
         final_integrate(n, v, w, f, t, hm, hr)  # the last step's final half kick
     return nsteps, STATUS_DONE

@@ -10,8 +10,8 @@ whole z-layers of cells, :func:`layer_units`, or equal shares of work cut at any
 that balances the threads better): a pair of unit u joins particles of unit u or unit u + 1, so
 units of equal parity never write the same particle and the force kernel runs even units in
 parallel, then odd ones, race-free and with a summation order that does not depend on the number
-of threads. The units are split by work (particles + list entries, :func:`entry_cost`), not by
-particle count.
+of threads. The units are split by work (particles + list entries + contacts, :func:`work_cost`),
+not by particle count.
 
 The grid covers the box plus a margin; particles outside it are clamped into the edge cells,
 which is safe because clamping never increases the index distance between two particles.
@@ -312,7 +312,7 @@ def unit_group(ng, done, c, total):
 @njit(cache=True)
 def units_balance(bounds, cost, g, load=None):
     """Efficiency of the force kernel's split of ``bounds`` among ``g`` threads, by the work
-    measure ``cost`` (:func:`entry_cost`): the phases' total work over g x the sum of the two
+    measure ``cost`` (:func:`work_cost`): the phases' total work over g x the sum of the two
     phases' largest group (1 = every thread equally busy in both phases)."""
     nu = bounds.shape[0] - 1
     if load is None:
@@ -428,20 +428,80 @@ def force_units(start, nc, n_units, cost, offf, nbf):
 
 @njit(inline="always")
 def work_before(k, offf, offw):
-    """Work of the force kernel on the sorted particles 0..k-1: one per particle plus one per
-    list entry, free-free and free-frozen (what the units and the threads' groups balance;
-    ``integrate._unit_forces`` calls it too: touch integrate.py after editing it)."""
+    """Work of the force kernel on the sorted particles 0..k-1 without its contacts: one per
+    particle plus one per list entry, free-free and free-frozen (:func:`work_cost` adds the
+    contacts)."""
     return k + offf[k] + offw[k]
 
 
 @njit(cache=True)
 def entry_cost(offf, offw):
-    """``work_before`` of every k in 0..n, int64 (n + 1,): the running cost that
-    :func:`force_units` (and :func:`layer_units`) split."""
+    """``work_before`` of every k in 0..n, int64 (n + 1,): the running cost of particles and
+    list entries alone (:func:`work_cost` without contacts)."""
     out = np.empty(offf.shape[0], INDEX)
     for k in range(offf.shape[0]):
         out[k] = work_before(k, offf, offw)
     return out
+
+
+#: work of one contact (an entry whose pair overlaps) in the measure the force units and the
+#: threads' groups balance, on top of the 1 of its entry (particles count 1 each). Fitted to
+#: the force kernel's time per unit (1 thread, each unit alone, AMD EPYC VM, 2026-12-18):
+#: dense settled 50k bed 14.4 ns per entry and 26.9 per contact; the 10k falling lattice after
+#: 2700 steps (its bottom layers on the floor) 9.2 and 38.8: a contact costs ~3 entries more
+#: (``benchmarks/README.md``, 2026-12-18)
+CONTACT_WORK = 3
+
+
+@njit(parallel=True, cache=True)
+def _row_contacts(x, rad, xs, rads, off, nb, count):
+    """``count[i]`` += the entries of row i whose pair overlaps now (the force kernel's test)."""
+    n = off.shape[0] - 1
+    for i in prange(n):
+        c = 0
+        for k in range(off[i], off[i + 1]):
+            j = nb[k]
+            if _near(x, i, xs, j, rad[i] + rads[j]):
+                c += 1
+        count[i] += c
+
+
+@njit(cache=True)
+def _running_work(offf, offw, contacts):
+    out = np.empty(offf.shape[0], INDEX)
+    c = 0
+    for k in range(offf.shape[0]):
+        out[k] = work_before(k, offf, offw) + CONTACT_WORK * c
+        if k < contacts.shape[0]:
+            c += contacts[k]
+    return out
+
+
+def work_cost(x, rad, xw, radw, offf, nbf, offw, nbw):
+    """The running work (n + 1,) int64 of the sorted free particles 0..k-1 in the force
+    kernel: :func:`entry_cost` plus ``CONTACT_WORK`` per list entry (free-free and
+    free-frozen) whose pair overlaps at the positions ``x`` [m]. What :func:`force_units`
+    splits and the threads' groups balance (:func:`unit_work`).
+
+    Why: where contacts crowd into a few units, entries alone misjudge the work. The 10k
+    falling lattice of ``compare_peers.py`` after 2700 steps (~3000 contacts, all in its two
+    lowest units of eight): the 8 units balanced by entries cost 157, 96 and 64-66 us (force
+    kernel, 1 thread), i.e. 0.84 of an even split for 2 threads; the time per particle-step on
+    2 threads grew 34 -> 48 ns over the run against 63 -> 74 on 1 (see benchmarks/README.md,
+    2026-12-18, for what this measure gained). Cost: one distance test per entry per rebuild.
+    Only the units' bounds change the results (the summation order); they still depend only on
+    the particles and their lists, never on the thread count."""
+    n = offf.shape[0] - 1
+    contacts = np.zeros(n, INDEX)
+    _row_contacts(x, rad, x, rad, offf, nbf, contacts)
+    _row_contacts(x, rad, xw, radw, offw, nbw, contacts)
+    return _running_work(offf, offw, contacts)
+
+
+def unit_work(units, cost):
+    """Work (m,) int64 of each of the m units ``units`` by the running work ``cost``: what the
+    force kernel deals the units to the threads by (``integrate._unit_forces``)."""
+    return np.ascontiguousarray(np.diff(cost[units]), INDEX)
 
 
 @njit(parallel=True, cache=True)

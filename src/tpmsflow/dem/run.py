@@ -14,7 +14,7 @@ from .contact import P_YSTAR, Material, pair_coefficients
 from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
                         initial_integrate, kick_factors, scratch, sleep_pass)
 from .neighbors import (Grid, build_list, cell_of, counting_sort, entry_cost, entry_rows,
-                        force_units, layer_units, permuted, remap_history)
+                        force_units, layer_units, permuted, remap_history, unit_work, work_cost)
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
 from .state import State
 
@@ -298,7 +298,10 @@ class Simulation:
                                _row_cap(self.offf))
         offw, nbw = build_list(self.x, self.radius, self.xw, self.radw, self._startw, g,
                                self.skin, False, _row_cap(self.offw))
-        self.units = force_units(start, g.nc, N_UNITS, entry_cost(offf, offw), offf, nbf)
+        # the work measure counts the contacts at the new positions (see work_cost)
+        cost = work_cost(self.x, self.radius, self.xw, self.radw, offf, nbf, offw, nbw)
+        self.units = force_units(start, g.nc, N_UNITS, cost, offf, nbf)
+        self.uwork = unit_work(self.units, cost)
         histf = np.empty((nbf.size, 3), FLOAT)
         histw = np.empty((nbw.size, 3), FLOAT)
         remap_history(order, offf, nbf, self.offf, self.nbf, self.histf, True, histf)
@@ -347,7 +350,8 @@ class Simulation:
         compute_forces(self.n_free, self.x, self.v, self.w, self.radius, self.mass, self.f,
                        self.t, self.ovl, self.xw, self.radw, self.offf, self.nbf, self.rowf,
                        self.histf, self.offw, self.nbw, self.roww, self.histw, self.units,
-                       self.pff, self.pfw, self.g[0], self.g[1], self.g[2], self.dt, record, track,
+                       self.uwork, self.pff, self.pfw, self.g[0], self.g[1], self.g[2], self.dt,
+                       record, track,
                        self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC,
                        self._scr, self._sci, self._quiet, self.sleep_steps, self._sleep2)
 
@@ -381,7 +385,8 @@ class Simulation:
         if self.frozen_pairs:
             off, nb = build_list(self.xw, self.radw, self.xw, self.radw, self._startw, self.grid,
                                  self.skin, True)
-            self._aw.update(off=off, nb=nb, rows=entry_rows(off), h=np.zeros((nb.size, 3)))
+            self._aw.update(off=off, nb=nb, rows=entry_rows(off), h=np.zeros((nb.size, 3)),
+                            uwork=unit_work(self._unitsw, entry_cost(off, self._aw["off0"])))
 
     def _ablation_step(self):
         """The work skipped by default (see ``integrate_frozen``, ``frozen_pairs``)."""
@@ -389,7 +394,8 @@ class Simulation:
         if self.frozen_pairs:
             compute_forces(nw, a["x"], a["v"], a["w"], self.radw, a["mass"], a["f"], a["t"],
                            a["ovl"], self.xw, self.radw, a["off"], a["nb"], a["rows"], a["h"],
-                           a["off0"], a["nb0"], a["rows0"], a["h0"], self._unitsw, self.pff,
+                           a["off0"], a["nb0"], a["rows0"], a["h0"], self._unitsw, a["uwork"],
+                           self.pff,
                            self.pff, 0.0, 0.0, 0.0, self.dt, False, False, _EMPTY_REC,
                            _EMPTY_REC, self._scr, self._sci, None, 0, 0.0)
             a["f"][:] = 0.0  # frozen: forces discarded
@@ -441,8 +447,8 @@ class Simulation:
                                 self._chunk_max,
                                 self.xw, self.radw, self.offf, self.nbf, self.rowf,
                                 self.histf, self.offw, self.nbw, self.roww, self.histw,
-                                self.units, self.pff, self.pfw, self.g[0], self.g[1], self.g[2],
-                                self.dt, guard2, guard2, _EMPTY_REC, _EMPTY_REC, self._scr,
+                                self.units, self.uwork, self.pff, self.pfw, self.g[0],
+                                self.g[1], self.g[2], self.dt, guard2, guard2, _EMPTY_REC, _EMPTY_REC, self._scr,
                                 self._sci, self._quiet, self.sleep_steps, self._sleep2)
             self.step += s
             done += s
@@ -605,6 +611,10 @@ class Simulation:
         sim._chunk_max = np.zeros((N_CHUNKS, 2), FLOAT)
         sim._entry_rows()
         sim._kick_factors()
+        # the units' work only deals them to the threads (no effect on the results): measured
+        # again on the loaded positions rather than saved
+        sim.uwork = unit_work(sim.units, work_cost(sim.x, sim.radius, sim.xw, sim.radw, sim.offf,
+                                                   sim.nbf, sim.offw, sim.nbw))
         sim.material = material
         sim.wall_material = wall_material
         sim.n_threads = n_threads
