@@ -469,6 +469,7 @@ def test_batched_force_kernel_equals_entry_by_entry_reference():
     per_unit = np.diff(sim.offf[sim.units])
     assert np.sum(per_unit > 2 * BATCH) >= 8 and np.any(per_unit % BATCH)
     sim.histf[:] += 1e-9  # springs also on open entries: they must come back zeroed
+    sim._sync_touch()  # (flagged as such, as a rebuild or a load would)
     f_ref, t_ref, ref = _reference_forces(sim)
     sim._forces(record=True)
     for name, got, want in (("f", sim.f, f_ref), ("t", sim.t, t_ref),

@@ -64,10 +64,11 @@ _DX, _RI, _RJ, _MI, _MJ, _VR, _WI, _WJ, _H0 = 0, 3, 4, 5, 6, 7, 10, 13, 16
 _F, _TI, _TJ, _H, _DELTA, _FN = 19, 22, 25, 28, 31, 32
 #: rows of the float scratch block of one batch
 N_SCRATCH = 33
-# rows of the integer block (``sci[slot]``): i, j, list entry k of each contact
-_I, _J, _K = 0, 1, 2
+# rows of the integer block (``sci[slot]``): i, j, list entry k of each contact; the entries
+# whose contact ended (``touch`` set, not in contact now)
+_I, _J, _K, _E = 0, 1, 2, 3
 #: rows of the integer scratch block of one batch
-N_SCRATCH_INT = 3
+N_SCRATCH_INT = 4
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -149,15 +150,19 @@ def _wake(quiet, i, j, nsleep, wake2, vx, vy, vz):
 
 
 @njit(inline="always", error_model="numpy", fastmath={"contract"})
-def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, rads, masss,
+def _list_forces(k0, k1, rows, nb, hist, touch, rec, x, v, w, rad, mass, xs, vs, ws, rads, masss,
                  f, t, ovl, s, si, coef, dt, record, track, frozen, quiet, nsleep, wake2):
     """The contacts of list entries [k0, k1) (entry k pairs particle ``rows[k]`` with
     ``nb[k]``), in batches of ``BATCH`` entries.
 
     Each batch: (1) distance test of every entry, (2) in the same loop, the contacts' entry
-    numbers compacted (branch-free: every entry is stored, the count advances for a contact);
-    (3) their state copied into the scratch block ``s`` and the batch's springs (and records)
-    zeroed, so that entries not in contact end with a zero spring; (4) the contact law of the
+    numbers compacted (branch-free: every entry is stored, the count advances for a contact),
+    and those of the contacts that ended (``touch[k]`` set, not in contact now), while
+    ``touch[k]`` becomes the entry's contact flag; (3) the contacts' state copied into the
+    scratch block ``s``, the ended contacts' springs zeroed (and at a recorded step the
+    batch's records), so that entries not in contact end with a zero spring; an entry whose
+    flag is 0 has a zero spring already (the invariant :func:`~tpmsflow.dem.neighbors.touch_flags`
+    starts from) and is not stored to; (4) the contact law of the
     whole batch as SIMD code (:func:`_batch_law`); (5) the results added to i (and subtracted
     from j, or nothing for a frozen partner: the same value, so Newton's third law holds
     bitwise) in entry order, springs written back. The partners are ``xs, vs, ws, rads,
@@ -203,15 +208,25 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
         ke = min(kb + BATCH, k1)
         # (1) distance tests, (2) the contacts' entries compacted (branch-free)
         cnt = 0
+        cend = 0
         for q0 in range(kb, ke):
             q = np.uint64(q0)
             i = np.uint64(rows[q])
             j = np.uint64(nb[q])
             si[_K, cnt] = q0
+            si[_E, cend] = q0
             near = int(_near(x, i, xs, j, rad[i] + rads[j]))
+            was = int(touch[q])
             if quiet is not None:  # (pruned when sleeping is off)
+                # a sleeping contact keeps its spring and its flag
+                keep = int(_both_asleep(quiet, i, j, nsleep, frozen))
                 if not record:
-                    near *= 1 - int(_both_asleep(quiet, i, j, nsleep, frozen))
+                    near *= 1 - keep
+                cend += was * (1 - near) * (1 - keep)
+                touch[q] = near | (was * keep)
+            else:
+                cend += was * (1 - near)
+                touch[q] = near
             cnt += near
         # (3) gather
         for c0 in range(cnt):
@@ -237,10 +252,10 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
                 for a in range(3):
                     s[(_VR + a) * BATCH + c] = v[i, a] - vs[j, a]
                     s[(_WJ + a) * BATCH + c] = ws[j, a]
-        for q in range(kb, ke):
-            if quiet is not None and _both_asleep(quiet, np.uint64(rows[q]), np.uint64(nb[q]),
-                                                  nsleep, frozen):
-                continue  # a sleeping contact keeps its spring
+        # the springs of the contacts that ended are zeroed (those of open entries are zero
+        # already; the contacts' are all written in (5))
+        for e0 in range(cend):
+            q = np.uint64(si[_E, e0])
             for a in range(3):
                 hist[q, a] = 0.0
         if record:
@@ -280,8 +295,8 @@ def _list_forces(k0, k1, rows, nb, hist, rec, x, v, w, rad, mass, xs, vs, ws, ra
 
 @njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
 def _unit_forces(phase, units, uwork, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf,
-                 rowf, histf, offw, nbw, roww, histw, pff, pfw, dt, record, track, recf, recw,
-                 scr, sci, quiet, nsleep, wake2):
+                 rowf, histf, touchf, offw, nbw, roww, histw, touchw, pff, pfw, dt, record, track,
+                 recf, recw, scr, sci, quiet, nsleep, wake2):
     """Contacts of the units of one parity (``phase``): units 2u + phase never write the same
     particle, so they run in parallel; a unit's rows are contiguous, so its free-free and its
     free-frozen entries are two entry ranges.
@@ -322,18 +337,18 @@ def _unit_forces(phase, units, uwork, x, v, w, rad, mass, f, t, ovl, xw, radw, o
             done += c
             if grp != g:
                 continue
-            _list_forces(offf[units[u]], offf[units[u + 1]], rowf, nbf, histf, recf, x, v, w,
-                         rad, mass, x, v, w, rad, mass, f, t, ovl, s, si, pff, dt, record,
+            _list_forces(offf[units[u]], offf[units[u + 1]], rowf, nbf, histf, touchf, recf, x,
+                         v, w, rad, mass, x, v, w, rad, mass, f, t, ovl, s, si, pff, dt, record,
                          track, False, quiet, nsleep, wake2)
-            _list_forces(offw[units[u]], offw[units[u + 1]], roww, nbw, histw, recw, x, v, w,
-                         rad, mass, xw, v, w, radw, mass, f, t, ovl, s, si, pfw, dt, record,
+            _list_forces(offw[units[u]], offw[units[u + 1]], roww, nbw, histw, touchw, recw, x,
+                         v, w, rad, mass, xw, v, w, radw, mass, f, t, ovl, s, si, pfw, dt, record,
                          track, True, quiet, nsleep, wake2)
 
 
 @njit(cache=True)
 def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
                    xw, radw,
-                   offf, nbf, rowf, histf, offw, nbw, roww, histw, units, uwork,
+                   offf, nbf, rowf, histf, touchf, offw, nbw, roww, histw, touchw, units, uwork,
                    pff, pfw, gx, gy, gz, dt, record, track, recf, recw, scr, sci, quiet, nsleep,
                    wake2, init=True):
     """Forces f [N] and torques t [N m] on the n free particles; with ``track``,
@@ -373,8 +388,8 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
         _init_forces(n, mass, f, t, ovl, gx, gy, gz, track)
     for phase in range(2):
         _unit_forces(phase, units, uwork, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf,
-                     rowf, histf, offw, nbw, roww, histw, pff, pfw, dt, record, track, recf,
-                     recw, scr, sci, quiet, nsleep, wake2)
+                     rowf, histf, touchf, offw, nbw, roww, histw, touchw, pff, pfw, dt, record,
+                     track, recf, recw, scr, sci, quiet, nsleep, wake2)
 
 
 def scratch(slots):
@@ -550,9 +565,9 @@ def final_integrate(n, v, w, f, t, hm, hr):
 
 @njit(cache=True)
 def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi, exit_step,
-            exit_face, chunk_max, xw, radw, offf, nbf, rowf, histf, offw, nbw, roww, histw, units,
-            uwork, pff, pfw, gx, gy, gz, dt, rebuild_d2, guard_s2, recf, recw, scr, sci, quiet, nsleep,
-            sleep2):
+            exit_face, chunk_max, xw, radw, offf, nbf, rowf, histf, touchf, offw, nbw, roww,
+            histw, touchw, units, uwork, pff, pfw, gx, gy, gz, dt, rebuild_d2, guard_s2, recf,
+            recw, scr, sci, quiet, nsleep, sleep2):
     """Run up to ``nsteps`` whole steps without leaving compiled code.
 
     Returns (steps started, status). On ``STATUS_REBUILD`` / ``STATUS_STEP_GUARD`` the last
@@ -579,9 +594,9 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi,
             return s + 1, STATUS_STEP_GUARD
         if dmax > rebuild_d2:
             return s + 1, STATUS_REBUILD
-        compute_forces(n, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf, histf,
-                       offw, nbw, roww, histw, units, uwork, pff, pfw, gx, gy, gz, dt, False,
-                       False, recf, recw, scr, sci, quiet, nsleep, sleep2, False)
+        compute_forces(n, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf, histf, touchf,
+                       offw, nbw, roww, histw, touchw, units, uwork, pff, pfw, gx, gy, gz, dt,
+                       False, False, recf, recw, scr, sci, quiet, nsleep, sleep2, False)
     if nsteps > 0:
         final_integrate(n, v, w, f, t, hm, hr)  # the last step's final half kick
     return nsteps, STATUS_DONE

@@ -505,6 +505,29 @@ def unit_work(units, cost):
 
 
 @njit(parallel=True, cache=True)
+def _fill_touch(hb, out):
+    for k in prange(out.shape[0]):
+        out[k] = (hb[k, 0] | hb[k, 1] | hb[k, 2]) != 0
+
+
+def touch_flags(hist):
+    """The contact flags (m,) uint8 of m list entries from their springs ``hist`` (m, 3): 1
+    where a spring is not exactly +0.0 (any bit set). What the force kernel keeps the invariant
+    of: an entry flagged 0 has a zero spring, so it is never stored again while it stays open
+    (``integrate._list_forces``); derived again after a rebuild and a checkpoint load.
+
+    Why: the kernel stored three zeros into every open entry's spring at every step (the
+    springs are 24 B per entry, the bulk of a step's stores). Measured against a copy of the
+    engine without the flags, in one process, results bitwise the same (AMD EPYC VM,
+    2026-12-18, medians): falling 10k lattice 63.1 -> 53.8 ns per particle-step on 1 thread,
+    35.1 -> 30.8 on 2; 10k SJKR bed 126.9 -> 121.5 (1 thread); 200k bed 155.2 -> 152.6."""
+    out = np.empty(hist.shape[0], np.uint8)
+    if hist.shape[0]:
+        _fill_touch(np.ascontiguousarray(hist).view(np.int64), out)
+    return out
+
+
+@njit(parallel=True, cache=True)
 def remap_history(order, new_off, new_nb, old_off, old_nb, old_hist, half, new_hist):
     """Carry the tangential springs over a rebuild.
 

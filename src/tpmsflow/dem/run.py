@@ -14,7 +14,8 @@ from .contact import P_YSTAR, Material, pair_coefficients
 from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
                         initial_integrate, kick_factors, scratch, sleep_pass)
 from .neighbors import (Grid, build_list, cell_of, counting_sort, entry_cost, entry_rows,
-                        force_units, layer_units, permuted, remap_history, unit_work, work_cost)
+                        force_units, layer_units, permuted, remap_history, touch_flags,
+                        unit_work, work_cost)
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
 from .state import State
 
@@ -308,10 +309,17 @@ class Simulation:
         remap_history(order, offw, nbw, self.offw, self.nbw, self.histw, False, histw)
         self.offf, self.nbf, self.histf = offf, nbf, histf
         self.offw, self.nbw, self.histw = offw, nbw, histw
+        self._sync_touch()
         self._entry_rows()
         self._kick_factors()
         self.x0 = self.x.copy()
         self.rebuilds += 1
+
+    def _sync_touch(self):
+        """The force kernel's contact flags of the list entries, from the springs (see
+        ``neighbors.touch_flags``; call it after changing ``histf``/``histw`` from outside)."""
+        self.touchf = touch_flags(self.histf)
+        self.touchw = touch_flags(self.histw)
 
     def _kick_factors(self):
         """dt/2m, dt/2I of every free particle; 0 for a sleeping one (its kicks do nothing)."""
@@ -349,8 +357,8 @@ class Simulation:
                 self._recw = np.zeros((self.nbw.size, 3), FLOAT)
         compute_forces(self.n_free, self.x, self.v, self.w, self.radius, self.mass, self.f,
                        self.t, self.ovl, self.xw, self.radw, self.offf, self.nbf, self.rowf,
-                       self.histf, self.offw, self.nbw, self.roww, self.histw, self.units,
-                       self.uwork, self.pff, self.pfw, self.g[0], self.g[1], self.g[2], self.dt,
+                       self.histf, self.touchf, self.offw, self.nbw, self.roww, self.histw,
+                       self.touchw, self.units, self.uwork, self.pff, self.pfw, self.g[0], self.g[1], self.g[2], self.dt,
                        record, track,
                        self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC,
                        self._scr, self._sci, self._quiet, self.sleep_steps, self._sleep2)
@@ -379,13 +387,14 @@ class Simulation:
             "mass": np.full(nw, float(self.mass[0]) if self.n_free else 1.0),
             "exit_step": np.full(nw, NO_EXIT, INDEX), "exit_face": np.full(nw, -1, np.int8),
             "off0": np.zeros(nw + 1, INDEX), "nb0": np.zeros(0, NBR), "rows0": np.zeros(0, NBR),
-            "h0": np.zeros((0, 3)),
+            "h0": np.zeros((0, 3)), "touch0": np.zeros(0, np.uint8),
         }
         self._aw["hm"], self._aw["hr"] = kick_factors(self._aw["mass"], self.radw, self.dt)
         if self.frozen_pairs:
             off, nb = build_list(self.xw, self.radw, self.xw, self.radw, self._startw, self.grid,
                                  self.skin, True)
             self._aw.update(off=off, nb=nb, rows=entry_rows(off), h=np.zeros((nb.size, 3)),
+                            touch=np.zeros(nb.size, np.uint8),
                             uwork=unit_work(self._unitsw, entry_cost(off, self._aw["off0"])))
 
     def _ablation_step(self):
@@ -394,9 +403,8 @@ class Simulation:
         if self.frozen_pairs:
             compute_forces(nw, a["x"], a["v"], a["w"], self.radw, a["mass"], a["f"], a["t"],
                            a["ovl"], self.xw, self.radw, a["off"], a["nb"], a["rows"], a["h"],
-                           a["off0"], a["nb0"], a["rows0"], a["h0"], self._unitsw, a["uwork"],
-                           self.pff,
-                           self.pff, 0.0, 0.0, 0.0, self.dt, False, False, _EMPTY_REC,
+                           a["touch"], a["off0"], a["nb0"], a["rows0"], a["h0"], a["touch0"],
+                           self._unitsw, a["uwork"], self.pff, self.pff, 0.0, 0.0, 0.0, self.dt, False, False, _EMPTY_REC,
                            _EMPTY_REC, self._scr, self._sci, None, 0, 0.0)
             a["f"][:] = 0.0  # frozen: forces discarded
             a["t"][:] = 0.0
@@ -446,8 +454,8 @@ class Simulation:
                                 self.x0, self.lo, self.hi, self.exit_step, self.exit_face,
                                 self._chunk_max,
                                 self.xw, self.radw, self.offf, self.nbf, self.rowf,
-                                self.histf, self.offw, self.nbw, self.roww, self.histw,
-                                self.units, self.uwork, self.pff, self.pfw, self.g[0],
+                                self.histf, self.touchf, self.offw, self.nbw, self.roww,
+                                self.histw, self.touchw, self.units, self.uwork, self.pff, self.pfw, self.g[0],
                                 self.g[1], self.g[2], self.dt, guard2, guard2, _EMPTY_REC, _EMPTY_REC, self._scr,
                                 self._sci, self._quiet, self.sleep_steps, self._sleep2)
             self.step += s
@@ -611,6 +619,7 @@ class Simulation:
         sim._chunk_max = np.zeros((N_CHUNKS, 2), FLOAT)
         sim._entry_rows()
         sim._kick_factors()
+        sim._sync_touch()
         # the units' work only deals them to the threads (no effect on the results): measured
         # again on the loaded positions rather than saved
         sim.uwork = unit_work(sim.units, work_cost(sim.x, sim.radius, sim.xw, sim.radw, sim.offf,
