@@ -358,8 +358,8 @@ class Simulation:
         compute_forces(self.n_free, self.x, self.v, self.w, self.radius, self.mass, self.f,
                        self.t, self.ovl, self.xw, self.radw, self.offf, self.nbf, self.rowf,
                        self.histf, self.touchf, self.offw, self.nbw, self.roww, self.histw,
-                       self.touchw, self.units, self.uwork, self.pff, self.pfw, self.g[0], self.g[1], self.g[2], self.dt,
-                       record, track,
+                       self.touchw, self.units, self.uwork, self.pff, self.pfw, self.g[0],
+                       self.g[1], self.g[2], self.dt, record, track,
                        self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC,
                        self._scr, self._sci, self._quiet, self.sleep_steps, self._sleep2)
 
@@ -404,8 +404,8 @@ class Simulation:
             compute_forces(nw, a["x"], a["v"], a["w"], self.radw, a["mass"], a["f"], a["t"],
                            a["ovl"], self.xw, self.radw, a["off"], a["nb"], a["rows"], a["h"],
                            a["touch"], a["off0"], a["nb0"], a["rows0"], a["h0"], a["touch0"],
-                           self._unitsw, a["uwork"], self.pff, self.pff, 0.0, 0.0, 0.0, self.dt, False, False, _EMPTY_REC,
-                           _EMPTY_REC, self._scr, self._sci, None, 0, 0.0)
+                           self._unitsw, a["uwork"], self.pff, self.pff, 0.0, 0.0, 0.0, self.dt,
+                           False, False, _EMPTY_REC, _EMPTY_REC, self._scr, self._sci, None, 0, 0.0)
             a["f"][:] = 0.0  # frozen: forces discarded
             a["t"][:] = 0.0
         if self.integrate_frozen:
@@ -455,9 +455,10 @@ class Simulation:
                                 self._chunk_max,
                                 self.xw, self.radw, self.offf, self.nbf, self.rowf,
                                 self.histf, self.touchf, self.offw, self.nbw, self.roww,
-                                self.histw, self.touchw, self.units, self.uwork, self.pff, self.pfw, self.g[0],
-                                self.g[1], self.g[2], self.dt, guard2, guard2, _EMPTY_REC, _EMPTY_REC, self._scr,
-                                self._sci, self._quiet, self.sleep_steps, self._sleep2)
+                                self.histw, self.touchw, self.units, self.uwork, self.pff,
+                                self.pfw, self.g[0], self.g[1], self.g[2], self.dt, guard2,
+                                guard2, _EMPTY_REC, _EMPTY_REC, self._scr, self._sci,
+                                self._quiet, self.sleep_steps, self._sleep2)
             self.step += s
             done += s
             self.particle_steps += s * n
