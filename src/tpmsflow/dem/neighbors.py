@@ -466,17 +466,6 @@ def _row_contacts(x, rad, xs, rads, off, nb, count):
         count[i] += c
 
 
-@njit(cache=True)
-def _running_work(offf, offw, contacts):
-    out = np.empty(offf.shape[0], INDEX)
-    c = 0
-    for k in range(offf.shape[0]):
-        out[k] = work_before(k, offf, offw) + CONTACT_WORK * c
-        if k < contacts.shape[0]:
-            c += contacts[k]
-    return out
-
-
 def work_cost(x, rad, xw, radw, offf, nbf, offw, nbw):
     """The running work (n + 1,) int64 of the sorted free particles 0..k-1 in the force
     kernel: :func:`entry_cost` plus ``CONTACT_WORK`` per list entry (free-free and
@@ -495,7 +484,9 @@ def work_cost(x, rad, xw, radw, offf, nbf, offw, nbw):
     contacts = np.zeros(n, INDEX)
     _row_contacts(x, rad, x, rad, offf, nbf, contacts)
     _row_contacts(x, rad, xw, radw, offw, nbw, contacts)
-    return _running_work(offf, offw, contacts)
+    out = entry_cost(offf, offw)
+    out[1:] += CONTACT_WORK * np.cumsum(contacts)
+    return out
 
 
 def unit_work(units, cost):
