@@ -266,7 +266,7 @@ def test_force_units_balance_cost_not_count():
     n = int(start[-1])
     w = np.where(np.arange(n) < start[nz // 2], 5, 10)  # work per particle
     cost = np.concatenate([[0], np.cumsum(w)]).astype(np.int64)
-    b = layer_units(start, np.array([1, 1, nz], np.int64), m, cost)
+    b = layer_units(start, np.arange(nz + 1, dtype=np.int64), m, cost)  # 1 cell per slab
     assert b.size == m + 1 and b[0] == 0 and b[-1] == n
     assert np.all(np.isin(b, start)) and np.all(np.diff(b) > 0)
     layer_cost = np.diff(cost[start])
@@ -280,7 +280,7 @@ def _sorted_start(sim):
     from tpmsflow.dem.constants import INDEX
     from tpmsflow.dem.neighbors import cell_of, counting_sort
     cells = np.empty(sim.n_free, INDEX)
-    cell_of(sim.x, sim.grid.lo, sim.grid.h, sim.grid.nc, cells)
+    cell_of(sim.x, sim.grid.lo, sim.grid.h, sim.grid.nc, sim.grid.rows, cells)
     order, start = counting_sort(cells, np.ones(sim.n_free, np.bool_), sim._ncell)
     assert np.array_equal(order, np.arange(sim.n_free))  # called right after a rebuild
     return start
@@ -297,7 +297,7 @@ def test_force_units_balance_two_threads():
     sim.run(400)
     sim._rebuild()
     cost = entry_cost(sim.offf, sim.offw)
-    layers = layer_units(_sorted_start(sim), sim.grid.nc, N_UNITS, cost)
+    layers = layer_units(_sorted_start(sim), sim.grid.slabs, N_UNITS, cost)
     assert units_balance(layers, cost, 2) < 0.9  # the scene is one where layers are coarse
     assert units_balance(sim.units, cost, 2) > 0.99
     assert units_balance(sim.units, cost, 4) >= units_balance(layers, cost, 4)
@@ -355,7 +355,7 @@ def test_force_units_balance_contacts():
     from tpmsflow.dem.neighbors import entry_cost, force_units, units_balance, work_cost
     sim = _landing_lattice()
     cost = work_cost(sim.x, sim.radius, sim.xw, sim.radw, sim.offf, sim.nbf, sim.offw, sim.nbw)
-    by_entries = force_units(_sorted_start(sim), sim.grid.nc, N_UNITS,
+    by_entries = force_units(_sorted_start(sim), sim.grid.slabs, N_UNITS,
                              entry_cost(sim.offf, sim.offw), sim.offf, sim.nbf)
     assert units_balance(by_entries, cost, 2) < 0.9
     assert units_balance(sim.units, cost, 2) > 0.99
@@ -373,13 +373,13 @@ def test_force_units_never_race():
     from tpmsflow.dem.neighbors import force_units, units_balance
     n, nz = 1200, 30
     start = np.linspace(0, n, nz + 1).astype(np.int64)  # 1 cell per layer, 40 particles each
-    nc = np.array([1, 1, nz], np.int64)
+    slabs = np.arange(nz + 1, dtype=np.int64)  # 1 cell per slab
     for span in (1, 10, 25, 40):
         i = np.arange(n - span)
         offf = np.concatenate([[0], np.cumsum(np.r_[np.ones(n - span), np.zeros(span)])]).astype(np.int64)
         nbf = (i + span).astype(np.int32)
         cost = np.arange(n + 1, dtype=np.int64) + offf
-        b = force_units(start, nc, 64, cost, offf, nbf)
+        b = force_units(start, slabs, 64, cost, offf, nbf)
         assert b[0] == 0 and b[-1] == n and np.all(np.diff(b) >= 0)
         unit_of = np.searchsorted(b, np.arange(n), side="right") - 1
         du = unit_of[nbf] - unit_of[i]

@@ -5,9 +5,10 @@ under i, in the spatially sorted order), and free-frozen (``nbw``), listed under
 particle. Frozen particles are binned once into their own grid at set-up; frozen-frozen pairs
 never appear.
 
-The half list is paired with a split of the sorted particles into *units* (:func:`force_units`:
-whole z-layers of cells, :func:`layer_units`, or equal shares of work cut at any particle where
-that balances the threads better): a pair of unit u joins particles of unit u or unit u + 1, so
+The particles are sorted by cell, in the cell order of :func:`cell_rows` (z-major, or on large
+grids slabs of z-layers cut into blocks of y-rows). The half list is paired with a split of the
+sorted particles into *units* (:func:`force_units`: whole slabs of z-layers, :func:`layer_units`,
+or equal shares of work cut at any particle where that balances the threads better): a pair of unit u joins particles of unit u or unit u + 1, so
 units of equal parity never write the same particle and the force kernel runs even units in
 parallel, then odd ones, race-free and with a summation order that does not depend on the number
 of threads. The units are split by work (particles + list entries + contacts, :func:`work_cost`),
@@ -27,13 +28,74 @@ from numba import njit, prange
 from .constants import FLOAT, INDEX, NBR
 
 
+#: the cell order is blocked where a z-layer of the grid has more cells than this, into blocks
+#: of y-rows of at most ~``BLOCK_CELLS`` cells per layer (see :func:`cell_rows`)
+LAYER_CELLS = 2048
+BLOCK_CELLS = 1024
+#: z-layers per slab of the blocked cell order (:func:`cell_rows`)
+SLAB_LAYERS = 4
+
+
+def cell_rows(nc, layer_cells=None, slab_layers=None, block_cells=None):
+    """The cell order: ``rows`` (nz * ny,) int64, the linear index of the first cell of each
+    x-row of cells (cz, cy) (cell (cx, cy, cz) is ``rows[cz * ny + cy] + cx``: the cells of a
+    row stay consecutive), and ``slabs`` (ns + 1,) int64, the first cell of each slab of whole
+    z-layers (the last entry: the number of cells). Defaults: ``LAYER_CELLS``,
+    ``SLAB_LAYERS``, ``BLOCK_CELLS``, read at the call.
+
+    A grid whose z-layer holds at most ``layer_cells`` cells is ordered z-major (cz, cy, cx),
+    one slab per layer. A larger one is cut into slabs of ``slab_layers`` z-layers, each slab
+    into blocks of y-rows of at most ~``block_cells`` cells per layer, ordered (slab, block,
+    cz, cy, cx): a particle's partners then lie about one block layer ahead in memory rather
+    than one whole z-layer. A pair of cells at most one apart on each axis lies in one slab or
+    two consecutive ones, so the force units stay race-free when cut at slab starts.
+
+    Why: in the z-major order the force kernel reads a particle's partners in the next z-layer
+    about one layer after it read them the first time; at 10^6 particles (91^2 cells per layer,
+    ~12 000 particles, ~1.6 MB of state) that no longer fits the 512 KB L2 of the AMD EPYC VM.
+    Measured there (SJKR bed of ``benchmarks/step_cost.py``, 10^6 particles, 1 thread, one
+    process, 5 rounds, medians, 2026-12-18): force kernel alone z-major 192.1 ns per particle,
+    blocks of 1024 cells with slabs of 2 / 4 / 8 layers 178.6 / 166.1 / 173.3 ns; whole steps
+    198.0 -> 192.3 / 181.9 / 178.4 ns. Slabs of 4 keep 16 units at 10^6 and 8 at 2 x 10^5 (the
+    units are at least a slab long), enough to balance 8 and 4 threads. At 10^4 particles (26^2
+    cells per layer) the order is z-major, as before: results bitwise those of the engine
+    before it."""
+    layer_cells = LAYER_CELLS if layer_cells is None else layer_cells
+    slab_layers = SLAB_LAYERS if slab_layers is None else slab_layers
+    block_cells = BLOCK_CELLS if block_cells is None else block_cells
+    nx, ny, nz = (int(a) for a in nc)
+    if nx * ny <= layer_cells:
+        nb, lz = 1, 1
+    else:
+        nb, lz = -(-nx * ny // max(block_cells, 1)), max(int(slab_layers), 1)
+    by = -(-ny // nb)
+    rows = np.empty(nz * ny, INDEX)
+    slabs = [0]
+    c = 0
+    for z0 in range(0, nz, lz):
+        for y0 in range(0, ny, by):
+            for cz in range(z0, min(z0 + lz, nz)):
+                for cy in range(y0, min(y0 + by, ny)):
+                    rows[cz * ny + cy] = c
+                    c += nx
+        slabs.append(c)
+    return rows, np.asarray(slabs, INDEX)
+
+
 @dataclass
 class Grid:
-    """Uniform cell grid. ``lo`` [m], ``h`` cell edge [m] (>= largest cut-off), ``nc`` cells per axis."""
+    """Uniform cell grid. ``lo`` [m], ``h`` cell edge [m] (>= largest cut-off), ``nc`` cells per
+    axis; ``rows``, ``slabs``: the cell order (:func:`cell_rows`, from ``nc``)."""
 
     lo: np.ndarray
     h: float
     nc: np.ndarray
+    rows: np.ndarray | None = None
+    slabs: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.rows is None or self.slabs is None:
+            self.rows, self.slabs = cell_rows(self.nc)
 
     @classmethod
     def covering(cls, lo, hi, cutoff: float, margin: float, max_cells: int) -> "Grid":
@@ -49,19 +111,13 @@ class Grid:
 
 
 @njit(parallel=True, cache=True)
-def cell_of(x, lo, h, nc, out):
-    """Linear cell index of every row of x (clamped to the grid)."""
+def cell_of(x, lo, h, nc, rows, out):
+    """Linear cell index of every row of x (clamped to the grid; ``rows``: the cell order,
+    :func:`cell_rows`)."""
     n = x.shape[0]
     for i in prange(n):
-        c = 0
-        for a in range(2, -1, -1):
-            ia = int(np.floor((x[i, a] - lo[a]) / h))
-            if ia < 0:
-                ia = 0
-            elif ia >= nc[a]:
-                ia = nc[a] - 1
-            c = c * nc[a] + ia
-        out[i] = c
+        ix, iy, iz = _cell_xyz(x[i], lo, h, nc)
+        out[i] = rows[iz * nc[1] + iy] + ix
 
 
 @njit(cache=True)
@@ -153,8 +209,8 @@ def _near(x, i, xs, j, cut):
 
 
 @njit(parallel=True, cache=True)
-def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, counts, offsets, nb,
-                   capped):
+def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, rows, skin, same, fill, counts, offsets,
+                   nb, capped):
     """Particles j of set s with |x_i - x_j| < r_i + r_j + skin, scanning the 27 cells around i
     (as 9 rows of 3 consecutive cells).
 
@@ -179,7 +235,7 @@ def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, skin, same, fill, count
                 # so their particles are one range of the sorted set: 9 ranges, not 27 cells
                 # (measured on the L = 40 d discharge cell at t* = 0.16, 1 thread, beside two
                 # other jobs: free-free list build 34 -> 19 ms, free-frozen 11 -> 6 ms)
-                row = (cz * nc[1] + cy) * nc[0]
+                row = rows[cz * nc[1] + cy]
                 j0 = start_s[row + x0]
                 if same and j0 <= i:
                     j0 = i + 1
@@ -221,15 +277,15 @@ def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool, c
     offsets = np.zeros(n + 1, INDEX)
     nb = np.empty(0, NBR)
     capped = np.empty((n, cap), NBR) if cap > 0 else _NO_CAP
-    scan_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, False,
-                   counts, offsets, nb, capped)
+    scan_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, grid.rows, skin, same,
+                   False, counts, offsets, nb, capped)
     np.cumsum(counts, out=offsets[1:])
     nb = np.empty(offsets[-1], NBR)
     if cap > 0 and (n == 0 or counts.max() <= cap):
         compact_rows(capped, offsets, nb)
     else:
-        scan_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, skin, same, True,
-                       counts, offsets, nb, _NO_CAP)
+        scan_neighbors(x, rad, xs, rads, start_s, grid.lo, grid.h, grid.nc, grid.rows, skin,
+                       same, True, counts, offsets, nb, _NO_CAP)
     return offsets, nb
 
 
@@ -261,34 +317,35 @@ def entry_rows(offsets):
 
 
 @njit(cache=True)
-def layer_units(start, nc, n_units, cost):
-    """Split the cell-sorted particles into at most ``n_units`` units of whole z-layers.
+def layer_units(start, slabs, n_units, cost):
+    """Split the cell-sorted particles into at most ``n_units`` units of whole slabs of
+    z-layers (one layer each in the z-major order, see :func:`cell_rows`).
 
-    ``start`` is the cell range array of :func:`counting_sort`; ``cost`` (n + 1,) the running
+    ``start`` is the cell range array of :func:`counting_sort`; ``slabs`` (ns + 1,) the first
+    cell of each slab (``Grid.slabs``); ``cost`` (n + 1,) the running
     cost of the sorted particles (``cost[k]``: of particles 0..k-1; e.g. k plus the list
     entries of rows < k, see :func:`entry_cost`). Returns the particle index bounds (m + 1,) of
-    m units, each holding >= 1 layer (so that a half-list pair never skips a unit), each bound
-    at the layer start nearest to an equal share of the cost. The split depends only on the
+    m units, each holding >= 1 slab (so that a half-list pair never skips a unit), each bound
+    at the slab start nearest to an equal share of the cost. The split depends only on the
     particles and their lists, never on the thread count.
     """
-    nz = nc[2]
-    nxy = nc[0] * nc[1]
+    nz = slabs.shape[0] - 1
     m = min(n_units, nz)
     n = start[-1]
     bounds = np.empty(m + 1, INDEX)
     bounds[0] = 0
-    layer = 0  # first layer of the current unit
+    layer = 0  # first slab of the current unit
     for u in range(1, m):
         target = (cost[n] * u) // m
-        lay = layer + 1  # >= 1 layer per unit
-        while lay < nz - (m - u) and cost[start[lay * nxy]] < target:
+        lay = layer + 1  # >= 1 slab per unit
+        while lay < nz - (m - u) and cost[start[slabs[lay]]] < target:
             lay += 1
-        # the nearer of the layer starts on either side of the target
-        if lay > layer + 1 and (target - cost[start[(lay - 1) * nxy]]
-                                < cost[start[lay * nxy]] - target):
+        # the nearer of the slab starts on either side of the target
+        if lay > layer + 1 and (target - cost[start[slabs[lay - 1]]]
+                                < cost[start[slabs[lay]]] - target):
             lay -= 1
         layer = lay
-        bounds[u] = start[layer * nxy]
+        bounds[u] = start[slabs[layer]]
     bounds[m] = n
     return bounds
 
@@ -368,17 +425,17 @@ def _better(eff, best):
 
 
 @njit(cache=True)
-def force_units(start, nc, n_units, cost, offf, nbf):
+def force_units(start, slabs, n_units, cost, offf, nbf):
     """The force kernel's units: the split of the sorted particles that balances the threads
     best (:func:`units_balance` for 2 threads, then 4, then 8: ``BALANCE_THREADS``) among
 
-    - :func:`layer_units` (whole z-layers of cells, always race-free), and
+    - :func:`layer_units` (whole slabs of z-layers, always race-free), and
     - m = ``n_units`` .. 2 units of *equal work* cut at any particle (the first particle at
       or past each share of ``cost``), each bound pushed back as far as race-freedom needs:
       the rows of unit u must pair with no particle of unit u + 2 or beyond (``row_reach``),
-      so every unit is about as long as a layer plus a row of cells at least;
+      so every unit is about as long as a slab plus a row of cells at least;
 
-    ties (within ``BALANCE_TOL`` for every thread count) go to the layer split, then to more
+    ties (within ``BALANCE_TOL`` for every thread count) go to the slab split, then to more
     units. Depends only on the particles and their
     list (never on the thread count), so results stay bitwise the same for any thread count.
 
@@ -391,7 +448,7 @@ def force_units(start, nc, n_units, cost, offf, nbf):
     1 thread unchanged; the L = 40 d cell on 2 threads unchanged within noise. Cost: 0.43 ms
     per rebuild at 10k, 13.7 ms at 10^6 (1.3 % of the rebuild).
     """
-    best = layer_units(start, nc, n_units, cost)
+    best = layer_units(start, slabs, n_units, cost)
     n = start[-1]
     if n == 0 or cost[n] == 0:
         return best

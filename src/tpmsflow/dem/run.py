@@ -13,9 +13,9 @@ from .constants import (DEFAULT_MAX_OVERLAP, DEFAULT_SKIN_OVER_D, FACES, FLOAT, 
 from .contact import P_YSTAR, Material, pair_coefficients
 from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
                         initial_integrate, kick_factors, scratch, sleep_pass)
-from .neighbors import (Grid, build_list, cell_of, counting_sort, entry_cost, entry_rows,
-                        force_units, layer_units, permuted, remap_history, touch_flags,
-                        unit_work, work_cost)
+from .neighbors import (Grid, build_list, cell_of, cell_rows, counting_sort, entry_cost,
+                        entry_rows, force_units, layer_units, permuted, remap_history,
+                        touch_flags, unit_work, work_cost)
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
 from .state import State
 
@@ -199,9 +199,9 @@ class Simulation:
         self._ncell = int(np.prod(self.grid.nc))
         # frozen particles are binned once and never moved
         cw = np.empty(self.xw.shape[0], INDEX)
-        cell_of(self.xw, self.grid.lo, self.grid.h, self.grid.nc, cw)
+        cell_of(self.xw, self.grid.lo, self.grid.h, self.grid.nc, self.grid.rows, cw)
         orderw, self._startw = counting_sort(cw, np.ones(cw.size, np.bool_), self._ncell)
-        self._unitsw = layer_units(self._startw, self.grid.nc, N_UNITS,
+        self._unitsw = layer_units(self._startw, self.grid.slabs, N_UNITS,
                                    np.arange(self.xw.shape[0] + 1, dtype=INDEX))
         self.xw = np.ascontiguousarray(self.xw[orderw])
         self.radw = np.ascontiguousarray(self.radw[orderw])
@@ -287,7 +287,7 @@ class Simulation:
             self._gone_step.append(self.exit_step[gone].copy())
             self._gone_face.append(self.exit_face[gone].copy())
         cells = np.empty(n, INDEX)
-        cell_of(self.x, self.grid.lo, self.grid.h, self.grid.nc, cells)
+        cell_of(self.x, self.grid.lo, self.grid.h, self.grid.nc, self.grid.rows, cells)
         # spatial sort (cell order) + compaction of removed particles in one permutation
         order, start = counting_sort(cells, keep, self._ncell)
         for name in ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face", "f",
@@ -301,7 +301,7 @@ class Simulation:
                                self.skin, False, _row_cap(self.offw))
         # the work measure counts the contacts at the new positions (see work_cost)
         cost = work_cost(self.x, self.radius, self.xw, self.radw, offf, nbf, offw, nbw)
-        self.units = force_units(start, g.nc, N_UNITS, cost, offf, nbf)
+        self.units = force_units(start, g.slabs, N_UNITS, cost, offf, nbf)
         self.uwork = unit_work(self.units, cost)
         histf = np.empty((nbf.size, 3), FLOAT)
         histw = np.empty((nbw.size, 3), FLOAT)
@@ -565,6 +565,8 @@ class Simulation:
         data["gone_step"] = np.concatenate(self._gone_step) if self._gone_step else np.zeros(0, INDEX)
         data["gone_face"] = np.concatenate(self._gone_face) if self._gone_face else np.zeros(0, np.int8)
         data["grid"] = np.concatenate([self.grid.lo, [self.grid.h], self.grid.nc.astype(FLOAT)])
+        # the cell order the frozen particles (_startw) and the units were binned in
+        data["grid_rows"], data["grid_slabs"] = self.grid.rows, self.grid.slabs
         data["layout"] = np.asarray(CHECKPOINT_LAYOUT)
         for k in _CKPT_OPTIONAL:
             data[f"o_{k}"] = np.asarray(getattr(self, k))
@@ -605,7 +607,12 @@ class Simulation:
             for k in _CKPT_SCALARS:
                 setattr(sim, k, data[f"s_{k}"].item())
             g = data["grid"]
-            sim.grid = Grid(lo=g[:3].copy(), h=float(g[3]), nc=g[4:7].astype(INDEX))
+            nc = g[4:7].astype(INDEX)
+            if "grid_rows" in data:
+                rows, slabs = data["grid_rows"].astype(INDEX), data["grid_slabs"].astype(INDEX)
+            else:  # written before the blocked cell order: z-major cells
+                rows, slabs = cell_rows(nc, layer_cells=np.iinfo(INDEX).max)
+            sim.grid = Grid(lo=g[:3].copy(), h=float(g[3]), nc=nc, rows=rows, slabs=slabs)
         except KeyError as exc:
             raise CheckpointError(f"checkpoint {path} lacks {exc}") from exc
         sim._ncell = int(np.prod(sim.grid.nc))
