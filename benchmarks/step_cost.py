@@ -83,8 +83,8 @@ def main(argv=None):
         entries = (sim.nbf.size + sim.nbw.size) / sim.n_free
         ref = ref or (med, med / entries)
         print(f"N = {sim.n_free}: median {med:.1f} ns per particle-step ({med / ref[0]:.2f} x the "
-              f"first case), {med / entries:.1f} ns per list entry ({med / entries / ref[1]:.2f} x)",
-              flush=True)
+              f"first case), {med / entries:.1f} ns per list entry "
+              f"({med / entries / ref[1]:.2f} x)", flush=True)
 
 
 if __name__ == "__main__":

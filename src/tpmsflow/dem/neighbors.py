@@ -8,11 +8,11 @@ never appear.
 The particles are sorted by cell, in the cell order of :func:`cell_rows` (z-major, or on large
 grids slabs of z-layers cut into blocks of y-rows). The half list is paired with a split of the
 sorted particles into *units* (:func:`force_units`: whole slabs of z-layers, :func:`layer_units`,
-or equal shares of work cut at any particle where that balances the threads better): a pair of unit u joins particles of unit u or unit u + 1, so
-units of equal parity never write the same particle and the force kernel runs even units in
-parallel, then odd ones, race-free and with a summation order that does not depend on the number
-of threads. The units are split by work (particles + list entries + contacts, :func:`work_cost`),
-not by particle count.
+or equal shares of work cut at any particle where that balances the threads better): a pair of
+unit u joins particles of unit u or unit u + 1, so units of equal parity never write the same
+particle and the force kernel runs even units in parallel, then odd ones, race-free and with a
+summation order that does not depend on the number of threads. The units are split by work
+(particles + list entries + contacts, :func:`work_cost`), not by particle count.
 
 The grid covers the box plus a margin; particles outside it are clamped into the edge cells,
 which is safe because clamping never increases the index distance between two particles.
@@ -56,8 +56,11 @@ def cell_rows(nc, layer_cells=None, slab_layers=None, block_cells=None):
     Measured there (SJKR bed of ``benchmarks/step_cost.py``, 10^6 particles, 1 thread, one
     process, 5 rounds, medians, 2026-12-18): force kernel alone z-major 192.1 ns per particle,
     blocks of 1024 cells with slabs of 2 / 4 / 8 layers 178.6 / 166.1 / 173.3 ns; whole steps
-    198.0 -> 192.3 / 181.9 / 178.4 ns. Slabs of 4 keep 16 units at 10^6 and 8 at 2 x 10^5 (the
-    units are at least a slab long), enough to balance 8 and 4 threads. At 10^4 particles (26^2
+    198.0 -> 192.3 / 181.9 / 178.4 ns; against a copy of the engine before, alternating:
+    10^6 bed 155.0 -> 147.2 ns per particle-step on 1 thread, 81.7 -> 76.3 on 2; 2 x 10^5 bed
+    152.3 -> 145.0 and 78.8 -> 75.2 (``benchmarks/README.md``, 2026-12-18 evening). Slabs of 4
+    keep 16 units at 10^6 and 8 at 2 x 10^5 (the units are at least a slab long), enough to
+    balance 8 and 4 threads. At 10^4 particles (26^2
     cells per layer) the order is z-major, as before: results bitwise those of the engine
     before it."""
     layer_cells = LAYER_CELLS if layer_cells is None else layer_cells
