@@ -26,8 +26,8 @@ from tpmsflow.dem import Material, Simulation  # noqa: E402
 
 
 def _measure(sim, spent, steps):
-    """One block of ``steps`` steps: (wall per particle-step, rebuilds, rebuild time per
-    particle-step, per rebuilt particle) [ns], and list entries per particle."""
+    """One block of ``steps`` steps: (wall per particle-step [ns], rebuilds, rebuild time per
+    particle-step [ns], per rebuilt particle [ns])."""
     spent.update(s=0.0, n=0)
     p0 = sim.particle_steps
     t0 = time.perf_counter()
@@ -58,21 +58,20 @@ def main(argv=None):
                          "prints each case's median and its ratio to the first case's")
     args = ap.parse_args(argv)
     numba.set_num_threads(1)
-    if not args.interleave:
-        for n in args.n:
-            st, lo, hi = random_pack_in_box(n)
-            sim = Simulation(st, lo, hi, Material(cohesion=args.kc), dt=1e-6, n_threads=1)
-            sim.run(args.settle)
-            spent = time_rebuilds(sim)
-            for _ in range(args.repeats):
-                print(_line(sim, _measure(sim, spent, args.steps)), flush=True)
-        return
-    cases = []
-    for n in dict.fromkeys(args.n):  # each size once
+
+    def settled_bed(n):
         st, lo, hi = random_pack_in_box(n)
         sim = Simulation(st, lo, hi, Material(cohesion=args.kc), dt=1e-6, n_threads=1)
         sim.run(args.settle)
-        cases.append((sim, time_rebuilds(sim), []))
+        return sim, time_rebuilds(sim)
+
+    if not args.interleave:
+        for n in args.n:
+            sim, spent = settled_bed(n)
+            for _ in range(args.repeats):
+                print(_line(sim, _measure(sim, spent, args.steps)), flush=True)
+        return
+    cases = [settled_bed(n) + ([],) for n in dict.fromkeys(args.n)]  # each size once
     for r in range(args.repeats):
         for sim, spent, out in cases:
             out.append(_measure(sim, spent, args.steps))

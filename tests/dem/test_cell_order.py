@@ -5,10 +5,10 @@ force units race-free, its 1-vs-2-thread bitwise equality and its checkpoints.""
 import numpy as np
 import pytest
 
-from test_invariants import dense_pack
+from test_invariants import assert_lists_exact, dense_pack, unit_steps
 from tpmsflow.dem import Material, Simulation
 from tpmsflow.dem import neighbors
-from tpmsflow.dem.neighbors import brute_force_pairs, cell_rows
+from tpmsflow.dem.neighbors import cell_rows
 
 
 def _all_cells(rows, nc):
@@ -52,12 +52,16 @@ def test_small_grids_keep_the_z_major_order():
     assert slabs.size - 1 == -(-91 // neighbors.SLAB_LAYERS)
 
 
-@pytest.fixture
-def blocked(monkeypatch):
+def _block_small_grids(monkeypatch):
     """Grids of more than 16 cells per layer get the blocked order, slabs of 3 layers."""
     monkeypatch.setattr(neighbors, "LAYER_CELLS", 16)
     monkeypatch.setattr(neighbors, "BLOCK_CELLS", 16)
     monkeypatch.setattr(neighbors, "SLAB_LAYERS", 3)
+
+
+@pytest.fixture
+def blocked(monkeypatch):
+    _block_small_grids(monkeypatch)
 
 
 def _bed(threads=None, steps=400):
@@ -67,26 +71,23 @@ def _bed(threads=None, steps=400):
     return sim
 
 
-def test_blocked_order_lists_and_units(blocked):
-    """On a bed binned in the blocked order: the lists equal brute force, and every half-list
-    pair of a row in unit u joins a particle of unit u or u + 1."""
+def test_blocked_order_lists_and_units(blocked, monkeypatch):
+    """On a bed binned in the blocked order: the lists equal brute force, the one-scan build
+    and its count + fill fallback give the same lists entry for entry (both in scan order,
+    which the force kernel's summation order follows), and every half-list pair of a row in
+    unit u joins a particle of unit u or u + 1."""
+    import tpmsflow.dem.run as run_mod
     sim = _bed()
     nx, ny, nz = sim.grid.nc
     assert nx * ny > 16 and sim.grid.slabs.size - 1 == -(-nz // 3)
     sim._rebuild()
-    for x2, r2, off, nb, same in ((sim.x, sim.radius, sim.offf, sim.nbf, True),
-                                  (sim.xw, sim.radw, sim.offw, sim.nbw, False)):
-        i = np.repeat(np.arange(sim.n_free), np.diff(off))
-        got = {(int(a), int(b)) for a, b in zip(i, nb)}
-        ref = brute_force_pairs(sim.x, sim.radius, x2, r2, sim.skin, same)
-        if same:
-            ref = {(a, b) for a, b in ref if a < b}
-        assert len(got) == nb.size and got == ref
-    u = sim.units
-    assert np.count_nonzero(np.diff(u)) >= 4
-    unit_of = np.searchsorted(u, np.arange(sim.n_free), side="right") - 1
-    rows = np.repeat(np.arange(sim.n_free), np.diff(sim.offf))
-    du = unit_of[sim.nbf] - unit_of[rows]
+    assert_lists_exact(sim, ascending=False)
+    capped = sim.nbf.copy(), sim.nbw.copy()
+    monkeypatch.setattr(run_mod, "_row_cap", lambda off: 1)  # every row overflows: fallback
+    sim._rebuild()  # (the particles' order is that of the last rebuild already)
+    assert np.array_equal(sim.nbf, capped[0]) and np.array_equal(sim.nbw, capped[1])
+    assert np.count_nonzero(np.diff(sim.units)) >= 4
+    du = unit_steps(sim)
     assert du.min() >= 0 and du.max() <= 1 and np.any(du == 1)
 
 
@@ -95,9 +96,7 @@ def test_blocked_order_same_physics_as_z_major(monkeypatch):
     two orders sit within 1e-9 d of each other (the rounding of a few hundred steps), while
     they moved ~1000 times more."""
     ref = _bed(steps=300)
-    monkeypatch.setattr(neighbors, "LAYER_CELLS", 16)
-    monkeypatch.setattr(neighbors, "BLOCK_CELLS", 16)
-    monkeypatch.setattr(neighbors, "SLAB_LAYERS", 3)
+    _block_small_grids(monkeypatch)
     blk = _bed(steps=300)
     assert not np.array_equal(ref.grid.rows, blk.grid.rows)
     a, b = np.argsort(ref.pid), np.argsort(blk.pid)
@@ -141,8 +140,7 @@ def test_checkpoint_without_cell_order_loads_z_major(tmp_path, monkeypatch):
     with np.load(path) as z:
         data = {k: z[k] for k in z.files if not k.startswith("grid_")}
     np.savez(tmp_path / "old.npz", **data)
-    monkeypatch.setattr(neighbors, "LAYER_CELLS", 16)  # this engine would block the grid
-    monkeypatch.setattr(neighbors, "BLOCK_CELLS", 16)
+    _block_small_grids(monkeypatch)  # this engine would block the grid
     sim, _ = Simulation.load(tmp_path / "old.npz", material=Material(cohesion=35e3))
     nx, ny, nz = sim.grid.nc
     assert np.array_equal(sim.grid.rows, np.arange(nz * ny) * nx)

@@ -236,6 +236,34 @@ def test_bitwise_identical_one_and_two_threads():
         assert np.array_equal(a, b)
 
 
+def unit_steps(sim):
+    """For every free-free half-list pair (row i, partner j): unit of j minus unit of i in the
+    force kernel's units (race-free: 0 or 1 only)."""
+    unit_of = np.searchsorted(sim.units, np.arange(sim.n_free), side="right") - 1
+    rows = np.repeat(np.arange(sim.n_free), np.diff(sim.offf))
+    return unit_of[sim.nbf] - unit_of[rows]
+
+
+def assert_lists_exact(sim, ascending=True):
+    """Both CSR lists of a freshly rebuilt ``sim`` equal brute force, their entry rows match;
+    ``ascending``: every row in ascending j (the scan order of a z-major grid; in the blocked
+    order of large grids the scan meets the cell ranges out of index order)."""
+    for x2, r2, off, nb, same in ((sim.x, sim.radius, sim.offf, sim.nbf, True),
+                                  (sim.xw, sim.radw, sim.offw, sim.nbw, False)):
+        i = np.repeat(np.arange(sim.n_free), np.diff(off))
+        got = {(int(a), int(b)) for a, b in zip(i, nb)}
+        assert len(got) == nb.size
+        ref = brute_force_pairs(sim.x, sim.radius, x2, r2, sim.skin, same)
+        if same:
+            ref = {(a, b) for a, b in ref if a < b}
+        assert got == ref
+        assert np.array_equal(sim.rowf if same else sim.roww, i)
+        same_row = i[1:] == i[:-1]
+        assert same_row.any()
+        if ascending:
+            assert np.all(nb[1:][same_row] > nb[:-1][same_row])
+
+
 def test_force_units_race_free():
     """The force kernel runs units of one parity in parallel: every half-list pair of a row
     in unit u must join a particle of unit u or u + 1, so that units two apart never write
@@ -246,9 +274,7 @@ def test_force_units_race_free():
     u = sim.units
     assert u[0] == 0 and u[-1] == sim.n_free and np.all(np.diff(u) >= 0)
     assert np.count_nonzero(np.diff(u)) >= 8
-    unit_of = np.searchsorted(u, np.arange(sim.n_free), side="right") - 1
-    rows = np.repeat(np.arange(sim.n_free), np.diff(sim.offf))
-    du = unit_of[sim.nbf] - unit_of[rows]
+    du = unit_steps(sim)
     assert du.min() >= 0 and du.max() <= 1 and np.any(du == 1)
 
 
@@ -301,9 +327,7 @@ def test_force_units_balance_two_threads():
     assert units_balance(layers, cost, 2) < 0.9  # the scene is one where layers are coarse
     assert units_balance(sim.units, cost, 2) > 0.99
     assert units_balance(sim.units, cost, 4) >= units_balance(layers, cost, 4)
-    unit_of = np.searchsorted(sim.units, np.arange(sim.n_free), side="right") - 1
-    rows = np.repeat(np.arange(sim.n_free), np.diff(sim.offf))
-    du = unit_of[sim.nbf] - unit_of[rows]
+    du = unit_steps(sim)
     assert du.min() >= 0 and du.max() <= 1
 
 
@@ -359,9 +383,7 @@ def test_force_units_balance_contacts():
                              entry_cost(sim.offf, sim.offw), sim.offf, sim.nbf)
     assert units_balance(by_entries, cost, 2) < 0.9
     assert units_balance(sim.units, cost, 2) > 0.99
-    unit_of = np.searchsorted(sim.units, np.arange(sim.n_free), side="right") - 1
-    rows = np.repeat(np.arange(sim.n_free), np.diff(sim.offf))
-    du = unit_of[sim.nbf] - unit_of[rows]
+    du = unit_steps(sim)
     assert du.min() >= 0 and du.max() <= 1
 
 
@@ -400,18 +422,7 @@ def test_rebuilt_lists_exact(monkeypatch, cap):
     sim = Simulation(st, lo, hi, Material(cohesion=35e3), dt=1e-6)
     sim.run(400)
     sim._rebuild()
-    for x2, r2, off, nb, same in ((sim.x, sim.radius, sim.offf, sim.nbf, True),
-                                  (sim.xw, sim.radw, sim.offw, sim.nbw, False)):
-        i = np.repeat(np.arange(sim.n_free), np.diff(off))
-        got = {(int(a), int(b)) for a, b in zip(i, nb)}
-        assert len(got) == nb.size
-        ref = brute_force_pairs(sim.x, sim.radius, x2, r2, sim.skin, same)
-        if same:
-            ref = {(a, b) for a, b in ref if a < b}
-        assert got == ref
-        assert np.array_equal(sim.rowf if same else sim.roww, i)
-        same_row = i[1:] == i[:-1]
-        assert same_row.any() and np.all(nb[1:][same_row] > nb[:-1][same_row])
+    assert_lists_exact(sim)
 
 
 def _reference_forces(sim):
