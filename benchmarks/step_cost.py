@@ -7,6 +7,13 @@ particle-step, the rebuilds' share and the rest. Give N several times (e.g. 1000
 
     python benchmarks/step_cost.py 10000 1000000 10000 200000
     python benchmarks/step_cost.py 10000 1000000 200000 --interleave --repeats 7
+    python benchmarks/step_cost.py 1000000 --ranges 2000 10000 50000 200000 1000000
+
+``--ranges``: where memory becomes the limit. The force kernel alone (forces, torques, springs;
+no drift, no rebuild) on the rows of a range of m particles in the middle of one settled bed of
+N, each range evaluated ``--reps`` times in a row, so that a range whose data fits the caches
+runs from them; the ranges alternate over ``--repeats`` rounds. Same bed, same rows, same
+physics per particle: the growth of the cost with m is the memory system alone.
 """
 
 from __future__ import annotations
@@ -23,6 +30,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import random_pack_in_box, time_rebuilds  # noqa: E402
 
 from tpmsflow.dem import Material, Simulation  # noqa: E402
+from tpmsflow.dem.integrate import compute_forces  # noqa: E402
+
+#: bytes the force kernel reads per particle (x, v, w, f, t, radius, mass) and per list entry
+#: (row, partner, contact flag, spring): what ``--ranges`` reports as a range's data
+STATE_BYTES = 5 * 3 * 8 + 2 * 8
+ENTRY_BYTES = 4 + 4 + 1 + 3 * 8
+_NO_REC = np.zeros((0, 3))
 
 
 def _measure(sim, spent, steps):
@@ -45,6 +59,47 @@ def _line(sim, m):
             f"{entries:.2f} list entries per particle, {m[0] / entries:.1f} ns per entry")
 
 
+def _range_forces(sim, units):
+    """The force kernel on the rows of ``units`` (start, end) only, sums added to f, t."""
+    compute_forces(sim.n_free, sim.x, sim.v, sim.w, sim.radius, sim.mass, sim.f, sim.t, sim.ovl,
+                   sim.xw, sim.radw, sim.offf, sim.nbf, sim.rowf, sim.histf, sim.touchf, sim.offw,
+                   sim.nbw, sim.roww, sim.histw, sim.touchw, units, np.ones(1, np.int64),
+                   sim.pff, sim.pfw, sim.g[0], sim.g[1], sim.g[2], sim.dt, False, False, _NO_REC,
+                   _NO_REC, sim._scr, sim._sci, None, 0, 0.0, False)
+
+
+def ranges(sim, sizes, repeats, reps):
+    """``--ranges``: ns per particle of the force kernel on ranges of ``sizes`` particles,
+    each evaluated ``reps`` times in a row (0: ~2e6 particle evaluations per range)."""
+    n = sim.n_free
+    kept = (sim.f, sim.t, sim.histf, sim.histw, sim.touchf, sim.touchw)
+    saved = [a.copy() for a in kept]
+    out = {}
+    for r in range(repeats):
+        for m in sizes:
+            a = (n - m) // 2
+            units = np.array([a, a + m], np.int64)
+            k = int(sim.offf[a + m] - sim.offf[a] + sim.offw[a + m] - sim.offw[a])
+            mb = (m * STATE_BYTES + k * ENTRY_BYTES) / 2**20
+            count = int(reps) if reps > 0 else max(2, int(2e6 // m))
+            _range_forces(sim, units)  # the range's data in the caches, if it fits
+            t0 = time.perf_counter()
+            for _ in range(count):
+                _range_forces(sim, units)
+            each = (time.perf_counter() - t0) / count / m * 1e9
+            out.setdefault(m, []).append(each)
+            for dst, src in zip(kept, saved):
+                dst[...] = src
+            print(f"round {r}: rows of {m} particles ({k / m:.2f} entries each, {mb:.1f} MB of "
+                  f"state + lists + springs): force kernel {each:.1f} ns per particle", flush=True)
+    ref = None
+    for m, v in out.items():
+        med = float(np.median(v))
+        ref = ref or med
+        print(f"{m} particles: median {med:.1f} ns per particle ({med / ref:.2f} x the first "
+              f"range)", flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("n", type=int, nargs="+")
@@ -56,6 +111,11 @@ def main(argv=None):
                     help="build every case first, then take the repeats in turn (case 1, 2, .., "
                          "1, 2, ..), so that the machine's drift falls on all cases alike; "
                          "prints each case's median and its ratio to the first case's")
+    ap.add_argument("--ranges", type=int, nargs="+", metavar="M",
+                    help="time the force kernel on ranges of M particles of one bed of N (give "
+                         "one N); each range --reps times in a row, --repeats rounds")
+    ap.add_argument("--reps", type=int, default=0,
+                    help="evaluations per range and round (0: ~2e6 particle evaluations)")
     args = ap.parse_args(argv)
     numba.set_num_threads(1)
 
@@ -65,6 +125,15 @@ def main(argv=None):
         sim.run(args.settle)
         return sim, time_rebuilds(sim)
 
+    if args.ranges:
+        if len(args.n) != 1:
+            ap.error(f"--ranges takes one bed size N, got {len(args.n)}: {args.n}")
+        sim, _ = settled_bed(args.n[0])
+        for m in args.ranges:
+            if not 1 <= m <= sim.n_free:
+                ap.error(f"--ranges {m}: a range holds 1 .. {sim.n_free} particles (the bed)")
+        ranges(sim, args.ranges, args.repeats, args.reps)
+        return
     if not args.interleave:
         for n in args.n:
             sim, spent = settled_bed(n)
