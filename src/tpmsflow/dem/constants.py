@@ -50,3 +50,15 @@ STATUS_STEP_GUARD = 2
 #: not see an edit here: touch integrate.py after changing it (compute_forces refuses scratch
 #: of another size than the compiled one rather than write past it)
 BATCH = 64
+
+#: the force kernel prefetches the state (x, v, w) and the sums (f, t) of the partner this many
+#: free-free list entries ahead (integrate._list_forces; 0: none). Measured (force kernel
+#: alone on ranges of one settled SJKR bed, benchmarks/step_cost.py --ranges machinery, 1
+#: thread, AMD EPYC VM, 7 rounds, medians): 10^6 bed 143.6 -> 131.4 ns per particle (distance
+#: 4: 128.4, 16: 129.1, 32: 127.7); x alone prefetched: 144.6 (no gain); 2 x 10^5 bed
+#: 136.4 -> 123.1; 10^4 rows 108.5 -> 112.6 (the extra instructions where the data is cached).
+#: Whole steps (step_cost.py --interleave, alternating with the engine before): 10^6 bed
+#: 158.6 -> 142.6 ns per particle-step, 2 x 10^5 155.1 -> 134.3, 10^4 unchanged (116 ns);
+#: 10^6 / 10^4 1.36-1.46x -> 1.23-1.29x, 2 x 10^5 / 10^4 1.33x -> 1.16-1.17x.
+#: Numba's on-disk cache does not see an edit here: touch integrate.py after changing it
+PREFETCH_AHEAD = 8

@@ -20,10 +20,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .constants import (BATCH, N_CHUNKS, NO_EXIT, STATUS_DONE, STATUS_REBUILD,
-                        STATUS_STEP_GUARD)
+from .constants import (BATCH, N_CHUNKS, NO_EXIT, PREFETCH_AHEAD, STATUS_DONE,
+                        STATUS_REBUILD, STATUS_STEP_GUARD)
 from .contact import P_GN, P_GSTAR, P_GT, P_KC, P_MU, P_YSTAR, pair_force
 from .neighbors import _near, unit_group
+from .prefetch import prefetch, prefetch_w
 
 
 @njit(cache=True)
@@ -201,6 +202,13 @@ def _list_forces(k0, k1, rows, nb, hist, touch, rec, x, v, w, rad, mass, xs, vs,
     lattice 20.8 / 18.7 -> 17.7 / 17.6 ns (two runs); first compilation ~5 s longer (a first
     Simulation with an empty cache: 25.8 -> 30.9 s, and 29.6-31.6 -> 36.5 s in a second
     measurement).
+
+    Free-free entries prefetch the state (x, v, w) and sums (f, t) of the partner
+    ``PREFETCH_AHEAD`` entries on (:mod:`~tpmsflow.dem.prefetch`; values unchanged bitwise): on
+    beds whose data no longer fit the caches the kernel waited on those loads (the hardware
+    prefetchers do not follow ~20 interleaved streams). Measured in ``constants.py`` and
+    ``benchmarks/README.md`` (2026-12-19, morning): 10^6 bed 144 -> 130 ns per particle
+    (kernel alone), whole steps 10^6 / 10^4 1.36-1.46x -> 1.23-1.29x.
     """
     ystar, gstar, mu, kc = coef[P_YSTAR], coef[P_GSTAR], coef[P_MU], coef[P_KC]
     cn, ct = coef[P_GN], coef[P_GT]
@@ -213,6 +221,14 @@ def _list_forces(k0, k1, rows, nb, hist, touch, rec, x, v, w, rad, mass, xs, vs,
             q = np.uint64(q0)
             i = np.uint64(rows[q])
             j = np.uint64(nb[q])
+            if PREFETCH_AHEAD > 0 and not frozen:  # (pruned when Numba compiles otherwise)
+                # the partner PREFETCH_AHEAD entries on: its state and sums on their way in
+                jj = np.uint64(nb[np.uint64(min(q0 + PREFETCH_AHEAD, k1 - 1))])
+                prefetch(xs, jj)
+                prefetch(vs, jj)
+                prefetch(ws, jj)
+                prefetch_w(f, jj)
+                prefetch_w(t, jj)
             si[_K, cnt] = q0
             si[_E, cend] = q0
             near = int(_near(x, i, xs, j, rad[i] + rads[j]))
