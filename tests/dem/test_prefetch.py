@@ -11,7 +11,7 @@ from tpmsflow.dem.prefetch import prefetch, prefetch_w
 @njit
 def _gather(x, out, idx, ahead):
     """out[idx[k]] += 2 x[idx[k]] row by row; with ``ahead`` > 0 the rows ``ahead`` entries on
-    are prefetched first (the last entry's row past the end), as the force kernel does."""
+    are prefetched first (near the end, the last entry's), as the force kernel does."""
     s = 0.0
     n = idx.shape[0]
     for k in range(n):

@@ -205,10 +205,10 @@ def _list_forces(k0, k1, rows, nb, hist, touch, rec, x, v, w, rad, mass, xs, vs,
 
     Free-free entries prefetch the state (x, v, w) and sums (f, t) of the partner
     ``PREFETCH_AHEAD`` entries on (:mod:`~tpmsflow.dem.prefetch`; values unchanged bitwise): on
-    beds whose data no longer fit the caches the kernel waited on those loads (the hardware
-    prefetchers do not follow ~20 interleaved streams). Measured in ``constants.py`` and
-    ``benchmarks/README.md`` (2026-12-19, morning): 10^6 bed 144 -> 130 ns per particle
-    (kernel alone), whole steps 10^6 / 10^4 1.36-1.46x -> 1.23-1.29x.
+    beds whose data no longer fit the caches the kernel waited on those loads (the gather of
+    v, w and the scatter to f, t; prefetching x alone gained nothing). Measured in
+    ``constants.py`` and ``benchmarks/README.md`` (2026-12-19, morning): 10^6 bed 144 -> 130
+    ns per particle (kernel alone), whole steps 10^6 / 10^4 1.36-1.46x -> 1.23-1.29x.
     """
     ystar, gstar, mu, kc = coef[P_YSTAR], coef[P_GSTAR], coef[P_MU], coef[P_KC]
     cn, ct = coef[P_GN], coef[P_GT]
