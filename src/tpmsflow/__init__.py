@@ -12,7 +12,7 @@ __version__ = "0.1.0"
 # Cost of one parallel region launched from compiled code (empty prange, development VM,
 # 2026-12-16): OpenMP 0.8 us on 1 thread / 2 us on 2, TBB 1.3-2 / 6-57 us (growing over the
 # run; a loop of 140 000 regions on 2 threads did not finish in 11 min), workqueue ~100 us on
-# either (``dem.run`` warns when it ends up on workqueue).
+# either (``dem.run`` warns when it ends up on workqueue or TBB).
 if "NUMBA_THREADING_LAYER" not in _os.environ and "NUMBA_THREADING_LAYER_PRIORITY" not in _os.environ:
     import numba as _numba
 

@@ -529,16 +529,18 @@ def test_contact_flags_follow_the_contacts():
     assert ended > 0
 
 
-def test_warns_on_slow_threading_layer(monkeypatch):
-    """A Simulation warns (once) when Numba runs its kernels on the workqueue layer."""
+@pytest.mark.parametrize("layer", ["workqueue", "tbb"])
+def test_warns_on_slow_threading_layer(monkeypatch, layer):
+    """A Simulation warns (once) when Numba runs its kernels on the workqueue or TBB layer
+    (measured 100 us to ms per parallel region against ~1 us with OpenMP), not on OpenMP."""
     import numba
 
     import tpmsflow.dem.run as run_mod
     monkeypatch.setattr(run_mod, "_LAYER_WARNED", [])
-    monkeypatch.setattr(numba, "threading_layer", lambda: "workqueue")
+    monkeypatch.setattr(numba, "threading_layer", lambda: layer)
     st, lo, hi = gas_in_frozen_box(n_side=4, walls=False)
     import warnings
-    with pytest.warns(RuntimeWarning, match="workqueue"):
+    with pytest.warns(RuntimeWarning, match=f"threading layer is '{layer}'.*libgomp1"):
         Simulation(st, lo, hi, Material(), dt=1e-6)
     with warnings.catch_warnings():  # once per process
         warnings.simplefilter("error")

@@ -83,11 +83,16 @@ _LAYER_WARNED = []
 
 
 def _warn_slow_threading_layer():
-    """Warn once if Numba runs the parallel kernels on its ``workqueue`` layer: on the
-    development VM a parallel region cost ~100 us there (1 or 2 threads) against 0.8-2 us
-    with OpenMP, and a time step has three (a 10k-particle step takes ~300 us). The package
-    asks for OpenMP first (``tpmsflow/__init__.py``); it falls back to workqueue when the GNU
-    OpenMP runtime (Debian/Ubuntu package ``libgomp1``) is missing."""
+    """Warn once if Numba runs the parallel kernels on a layer other than OpenMP.
+
+    Measured cost of one parallel region (an empty ``prange``), a time step having three (a
+    10k-particle step takes ~300-500 us): OpenMP 0.8-1.6 us (1 or 2 threads); ``workqueue``
+    ~100 us on either (development VM, 2026-12-16); TBB 6-57 us on 2 threads growing over the
+    run (2026-12-16), and 0.2, 2.3, then 8.9 ms in three blocks after ``set_num_threads``
+    switches (2026-12-19, a Zen 5 VM where Debian's ``liggghts`` package had brought in
+    ``libtbb``). The package asks for OpenMP first (``tpmsflow/__init__.py``); Numba falls
+    back when the GNU OpenMP runtime (Debian/Ubuntu package ``libgomp1``) is missing, or
+    takes the layer the user set in ``NUMBA_THREADING_LAYER``."""
     if _LAYER_WARNED:
         return
     try:
@@ -95,12 +100,13 @@ def _warn_slow_threading_layer():
     except ValueError:  # no parallel kernel has run yet
         return
     _LAYER_WARNED.append(layer)
-    if layer == "workqueue":
-        warnings.warn("Numba's threading layer is 'workqueue' (~100 us per parallel region, "
-                      "three per time step, measured): install the GNU OpenMP runtime "
-                      "(libgomp1) so that the 'omp' layer is used, or set "
-                      "NUMBA_THREADING_LAYER=tbb with the 'tbb' package", RuntimeWarning,
-                      stacklevel=3)
+    cost = {"workqueue": "~100 us per parallel region on 1 or 2 threads",
+            "tbb": "6 us to 9 ms per parallel region on 2 threads, growing over a run"}
+    if layer in cost:
+        warnings.warn(f"Numba's threading layer is {layer!r} ({cost[layer]}, measured; OpenMP "
+                      "0.8-1.6 us; a time step has three): install the GNU OpenMP runtime "
+                      "(libgomp1) and leave NUMBA_THREADING_LAYER unset (or set it to 'omp') so "
+                      "that the 'omp' layer is used", RuntimeWarning, stacklevel=3)
 
 
 class Simulation:
