@@ -9,6 +9,10 @@ particle-step, the rebuilds' share and the rest. Give N several times (e.g. 1000
     python benchmarks/step_cost.py 10000 1000000 200000 --interleave --repeats 7
     python benchmarks/step_cost.py 1000000 --ranges 2000 10000 50000 200000 1000000
 
+With ``--interleave`` the summary also gives each case's ratio to the first case round by
+round (each round's blocks follow one another within minutes), the median of those and their
+range: on a host whose speed drifts over the run, this is steadier than the ratio of medians.
+
 ``--ranges``: where memory becomes the limit. The force kernel alone (forces, torques, springs;
 no drift, no rebuild) on the rows of a range of m particles in the middle of one settled bed of
 N, each range evaluated ``--reps`` times in a row, so that a range whose data fits the caches
@@ -146,13 +150,18 @@ def main(argv=None):
             out.append(_measure(sim, spent, args.steps))
             print(f"round {r}: " + _line(sim, out[-1]), flush=True)
     ref = None
+    first = [m[0] for m in cases[0][2]]
     for sim, _, out in cases:
         med = float(np.median([m[0] for m in out]))
         entries = (sim.nbf.size + sim.nbw.size) / sim.n_free
         ref = ref or (med, med / entries)
+        # each round's ratio to the first case's block of the same round (minutes apart, not
+        # the whole run): less exposed to the host's drift than the ratio of the medians
+        paired = [m[0] / f for m, f in zip(out, first)]
         print(f"N = {sim.n_free}: median {med:.1f} ns per particle-step ({med / ref[0]:.2f} x the "
               f"first case), {med / entries:.1f} ns per list entry "
-              f"({med / entries / ref[1]:.2f} x)", flush=True)
+              f"({med / entries / ref[1]:.2f} x); round by round {np.median(paired):.2f} x the "
+              f"first case (median; {min(paired):.2f}-{max(paired):.2f})", flush=True)
 
 
 if __name__ == "__main__":

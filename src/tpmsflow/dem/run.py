@@ -86,7 +86,7 @@ def _warn_slow_threading_layer():
     """Warn once if Numba runs the parallel kernels on a layer other than OpenMP.
 
     Measured cost of one parallel region (an empty ``prange``), a time step having three (a
-    10k-particle step takes ~300-500 us): OpenMP 0.8-1.6 us (1 or 2 threads); ``workqueue``
+    10k-particle step takes ~300-500 us): OpenMP 0.8-2 us (1 or 2 threads); ``workqueue``
     ~100 us on either (development VM, 2026-12-16); TBB 6-57 us on 2 threads growing over the
     run (2026-12-16), and 0.2, 2.3, then 8.9 ms in three blocks after ``set_num_threads``
     switches (2026-12-19, a Zen 5 VM where Debian's ``liggghts`` package had brought in
@@ -104,7 +104,7 @@ def _warn_slow_threading_layer():
             "tbb": "6 us to 9 ms per parallel region on 2 threads, growing over a run"}
     if layer in cost:
         warnings.warn(f"Numba's threading layer is {layer!r} ({cost[layer]}, measured; OpenMP "
-                      "0.8-1.6 us; a time step has three): install the GNU OpenMP runtime "
+                      "0.8-2 us; a time step has three): install the GNU OpenMP runtime "
                       "(libgomp1) and leave NUMBA_THREADING_LAYER unset (or set it to 'omp') so "
                       "that the 'omp' layer is used", RuntimeWarning, stacklevel=3)
 
