@@ -8,6 +8,7 @@ particle-step, the rebuilds' share and the rest. Give N several times (e.g. 1000
     python benchmarks/step_cost.py 10000 1000000 10000 200000
     python benchmarks/step_cost.py 10000 1000000 200000 --interleave --repeats 7
     python benchmarks/step_cost.py 1000000 --ranges 2000 10000 50000 200000 1000000
+    python benchmarks/step_cost.py 10000 1000000 --parts --repeats 7
 
 With ``--interleave`` the summary also gives each case's ratio to the first case round by
 round (each round's blocks follow one another within minutes), the median of those and their
@@ -18,6 +19,12 @@ no drift, no rebuild) on the rows of a range of m particles in the middle of one
 N, each range evaluated ``--reps`` times in a row, so that a range whose data fits the caches
 runs from them; the ranges alternate over ``--repeats`` rounds. Same bed, same rows, same
 physics per particle: the growth of the cost with m is the memory system alone.
+
+``--parts``: where a step's time goes, bed by bed, the beds alternating over ``--repeats``
+rounds: whole steps (blocks of ``--steps`` steps of ``Simulation.run``, rebuilds included),
+the force kernel alone on the engine's own units, and the drift pass alone (half kicks,
+drift, exit flags, the next force sum started: what the time loop runs before the force
+kernel), each part repeated on the same state, which is restored after each round.
 """
 
 from __future__ import annotations
@@ -34,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import random_pack_in_box, time_rebuilds  # noqa: E402
 
 from tpmsflow.dem import Material, Simulation  # noqa: E402
-from tpmsflow.dem.integrate import compute_forces  # noqa: E402
+from tpmsflow.dem.integrate import compute_forces, initial_integrate  # noqa: E402
 
 #: bytes the force kernel reads per particle (x, v, w, f, t, radius, mass) and per list entry
 #: (row, partner, contact flag, spring): what ``--ranges`` reports as a range's data
@@ -104,6 +111,53 @@ def ranges(sim, sizes, repeats, reps):
               f"range)", flush=True)
 
 
+def parts(beds, repeats, steps):
+    """``--parts``: ns per particle of whole steps (blocks of ``steps``: long enough to hold
+    the rebuilds in proportion), of the force kernel alone and of the drift pass alone on each
+    settled bed of ``beds``, the beds alternating, ``repeats`` rounds."""
+    out = {}
+    for r in range(repeats):
+        for sim, spent in beds:
+            n = sim.n_free
+            cnt = max(3, int(3e6 // n))
+            kept = (sim.x, sim.v, sim.w, sim.f, sim.t, sim.histf, sim.histw, sim.touchf,
+                    sim.touchw, sim.exit_step, sim.exit_face)
+            saved = [a.copy() for a in kept]
+
+            def forces():  # the sums added to f, t (no reset: that is the drift pass's)
+                compute_forces(n, sim.x, sim.v, sim.w, sim.radius, sim.mass, sim.f, sim.t,
+                               sim.ovl, sim.xw, sim.radw, sim.offf, sim.nbf, sim.rowf, sim.histf,
+                               sim.touchf, sim.offw, sim.nbw, sim.roww, sim.histw, sim.touchw,
+                               sim.units, sim.uwork, sim.pff, sim.pfw, sim.g[0], sim.g[1],
+                               sim.g[2], sim.dt, False, False, _NO_REC, _NO_REC, sim._scr,
+                               sim._sci, None, 0, 0.0, False)
+
+            def drift():  # the pass the time loop runs first in each step (kicks fused)
+                initial_integrate(n, sim.x, sim.v, sim.w, sim.f, sim.t, sim._hm, sim._hr,
+                                  sim.mass, sim.x0, sim.dt, sim.step + 1, sim.lo, sim.hi,
+                                  sim.exit_step, sim.exit_face, sim._chunk_max, True, True,
+                                  sim.g[0], sim.g[1], sim.g[2])
+
+            row = out.setdefault(n, {"steps": [], "force kernel": [], "drift pass": []})
+            for name, fn in (("force kernel", forces), ("drift pass", drift)):
+                fn()
+                t0 = time.perf_counter()
+                for _ in range(cnt):
+                    fn()
+                row[name].append((time.perf_counter() - t0) / cnt / n * 1e9)
+            for dst, src in zip(kept, saved):
+                dst[...] = src
+            row["steps"].append(_measure(sim, spent, steps)[0])
+            print(f"round {r}: N = {n}: " + ", ".join(f"{k} {v[-1]:.1f}" for k, v in row.items())
+                  + " ns per particle", flush=True)
+    for n, row in out.items():
+        med = {k: float(np.median(v)) for k, v in row.items()}
+        rest = med["steps"] - med["force kernel"] - med["drift pass"]
+        print(f"N = {n}: medians " + ", ".join(f"{k} {v:.1f}" for k, v in med.items())
+              + f" ns per particle; steps less the two parts {rest:.1f} ns (rebuilds, the "
+              "recorded last step, guard checks)", flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("n", type=int, nargs="+")
@@ -118,6 +172,9 @@ def main(argv=None):
     ap.add_argument("--ranges", type=int, nargs="+", metavar="M",
                     help="time the force kernel on ranges of M particles of one bed of N (give "
                          "one N); each range --reps times in a row, --repeats rounds")
+    ap.add_argument("--parts", action="store_true",
+                    help="whole steps, the force kernel alone and the drift pass alone on each "
+                         "bed, the beds alternating over --repeats rounds")
     ap.add_argument("--reps", type=int, default=0,
                     help="evaluations per range and round (0: ~2e6 particle evaluations)")
     args = ap.parse_args(argv)
@@ -137,6 +194,9 @@ def main(argv=None):
             if not 1 <= m <= sim.n_free:
                 ap.error(f"--ranges {m}: a range holds 1 .. {sim.n_free} particles (the bed)")
         ranges(sim, args.ranges, args.repeats, args.reps)
+        return
+    if args.parts:
+        parts([settled_bed(n) for n in dict.fromkeys(args.n)], args.repeats, args.steps)
         return
     if not args.interleave:
         for n in args.n:

@@ -1,0 +1,165 @@
+"""Thread scaling 1 -> 2 of the engine, beside what the host's two CPUs give at the same
+minutes (issue 5: the goal is >= 1.8x).
+
+On a shared VM what the two vCPUs give moves from second to second with the other guests'
+load. Measured on the AMD EPYC (Zen 5) VM, 2026-12-19, 40 probes of ~0.1 s in a row: the
+throughput probe below scaled 1.0-2.6x (median 1.76, at least 1.8 in 16 of 40), the latency
+probe 1.78-2.08x (median 1.99). A median of the engine's 1 -> 2 thread ratios then measures
+the host as much as the engine.
+
+So each round here brackets the engine's blocks with two probes of the host:
+
+- ``throughput``: each thread multiplies and adds its own L1-resident row of 520 float64
+  (SIMD, no memory traffic); the same two rows on 1 thread one after the other. The rows lie
+  8704 B apart: in a first version they were adjacent, one cache line held the end of one and
+  the start of the other, and that one line bouncing between the cores held the probe at
+  ~1.0x (median of 40) where the padded rows scale 1.76x;
+- ``latency``: each thread runs one dependent multiply-add chain.
+
+Then the engine runs ``--steps`` steps on 1 thread and on 2 threads (the order alternating
+round by round), on the same settled bed (the 1- and 2-thread results are bitwise equal, so the
+bed stays one state). A round counts as "two cores" when the throughput probe scaled at least
+``--cores-threshold`` both before and after it. Printed: every round, then the engine's median
+scaling over all rounds and over the two-core rounds, and the probes'; and the ratio of the
+fastest 2-thread blocks to the fastest 1-thread blocks (75th, 90th percentile and best of
+each): the other guests only ever slow a block down, so these come nearest to what the engine
+does on a quiet host (Zen 5 VM, 2026-12-19, dense 10k SJKR bed, three runs of 31 rounds:
+medians 1.76-1.78x, fastest blocks (90th percentile) 1.86-1.90x; see benchmarks/README.md).
+
+    python benchmarks/thread_scaling.py                       # dense settled 10k SJKR bed
+    python benchmarks/thread_scaling.py --n 50000 --kc 0 --rounds 15
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from scenes import random_pack_in_box  # noqa: E402
+
+from tpmsflow.dem import Material, Simulation  # noqa: E402  (puts the OpenMP layer first)
+
+#: float64 per thread in the throughput probe: 4160 B, well inside any L1d
+PROBE_ROW = 520
+#: distance of the two threads' rows [float64]: 8704 B
+PROBE_ROW_STRIDE = 1088
+
+
+@njit(parallel=True, cache=True, fastmath=True)
+def _throughput(a, m, reps):
+    for c in prange(a.shape[0]):
+        row = a[c, :m]
+        for _ in range(reps):
+            for i in range(m):
+                row[i] = row[i] * 0.999999 + 1e-7
+
+
+@njit(parallel=True, cache=True)
+def _latency(out, n):
+    for c in prange(out.shape[0]):
+        x = 1.0 + c
+        for _ in range(n):
+            x = x * 1.0000001 + 1e-9
+        out[c] = x
+
+
+def probe(reps=400_000, chain=8_000_000):
+    """(throughput, latency) scaling 1 -> 2 threads of the host now: the same work (two rows,
+    two chains) on 1 thread, then on 2; ~0.1 s in all."""
+    # rows PROBE_ROW_STRIDE float64 apart: no cache line shared between the two threads (and
+    # not a multiple of 4 KB apart)
+    a = np.ones((2, PROBE_ROW_STRIDE))
+    out = np.zeros(2)
+    t = {}
+    for nth in (1, 2):
+        numba.set_num_threads(nth)
+        t0 = time.perf_counter()
+        _throughput(a, PROBE_ROW, reps)
+        t1 = time.perf_counter()
+        _latency(out, chain)
+        t[nth] = (t1 - t0, time.perf_counter() - t1)
+    return t[1][0] / t[2][0], t[1][1] / t[2][1]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--n", type=int, default=10000, help="free particles of the bed")
+    ap.add_argument("--kc", type=float, default=35e3, help="cohesion k_c [J m-3]")
+    ap.add_argument("--settle", type=int, default=5000,
+                    help="steps before timing (the bed still compacts after 1000: a 50k k_c = 0 "
+                         "bed ran 1.4-1.8x faster in its first two rounds than later)")
+    ap.add_argument("--steps", type=int, default=300, help="steps per timed block")
+    ap.add_argument("--rounds", type=int, default=11)
+    ap.add_argument("--cores-threshold", type=float, default=1.8,
+                    help="throughput-probe scaling above which the host gave two cores")
+    args = ap.parse_args(argv)
+    for name in ("n", "steps", "rounds"):
+        if getattr(args, name) < 1:
+            ap.error(f"--{name} = {getattr(args, name)}: must be >= 1")
+    if not 1.0 <= args.cores_threshold <= 2.0:
+        ap.error(f"--cores-threshold = {args.cores_threshold}: must be in [1, 2]")
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        ap.error(f"Numba has {numba.config.NUMBA_NUM_THREADS} thread(s); this needs 2")
+
+    probe(1000, 1000)  # compile the probes
+    st, lo, hi = random_pack_in_box(args.n)
+    sim = Simulation(st, lo, hi, Material(cohesion=args.kc), dt=1e-6, n_threads=1)
+    sim.run(args.settle)
+    for nth in (1, 2):  # first calls on each thread count outside the timing
+        sim.n_threads = nth
+        sim.run(5)
+    print(f"# {sim.n_free} free particles, k_c = {args.kc:g} J m-3, {args.steps} steps per "
+          f"block, numba threading layer {numba.threading_layer()}", flush=True)
+    rows = []
+    for r in range(args.rounds):
+        before = probe()
+        rate = {}
+        for nth in ((1, 2) if r % 2 == 0 else (2, 1)):
+            sim.n_threads = nth
+            p0 = sim.particle_steps
+            t0 = time.perf_counter()
+            sim.run(args.steps)
+            rate[nth] = (sim.particle_steps - p0) / (time.perf_counter() - t0)
+        after = probe()
+        two = min(before[0], after[0]) >= args.cores_threshold
+        rows.append((rate[2] / rate[1], before, after, two, rate[1], rate[2]))
+        print(f"round {r}: engine {rate[1]:.3e} / {rate[2]:.3e} particle-steps/s on 1 / 2 "
+              f"threads = {rate[2] / rate[1]:.2f}x; host probes before / after: throughput "
+              f"{before[0]:.2f} / {after[0]:.2f}x, latency {before[1]:.2f} / {after[1]:.2f}x"
+              f"{' (two cores)' if two else ''}", flush=True)
+
+    def summary(sel, label):
+        if not sel:
+            print(f"{label}: no round", flush=True)
+            return
+        s = np.array([x[0] for x in sel])
+        thr = np.array([min(x[1][0], x[2][0]) for x in sel])
+        r1 = np.median([x[4] for x in sel])
+        r2 = np.median([x[5] for x in sel])
+        print(f"{label} ({len(sel)} of {len(rows)} rounds): engine scaling median "
+              f"{np.median(s):.2f}x ({s.min():.2f}-{s.max():.2f}); {r1:.3e} / {r2:.3e} "
+              f"particle-steps/s (medians); "
+              f"throughput probe (lower of the two) median {np.median(thr):.2f}x", flush=True)
+
+    summary(rows, "all rounds")
+    # noise from the other guests only ever slows a block down, so the fastest blocks of each
+    # thread count come nearest to what the engine does on a quiet host
+    r1 = np.array([x[4] for x in rows])
+    r2 = np.array([x[5] for x in rows])
+    print("fastest blocks: " + ", ".join(
+        f"{q}th percentile {np.percentile(r1, q):.3e} / {np.percentile(r2, q):.3e} = "
+        f"{np.percentile(r2, q) / np.percentile(r1, q):.2f}x" for q in (75, 90, 100))
+          + " (1 / 2 threads, particle-steps/s)", flush=True)
+    summary([x for x in rows if x[3]],
+            f"two-core rounds (throughput probe >= {args.cores_threshold:g}x)")
+
+
+if __name__ == "__main__":
+    main()
