@@ -14,8 +14,8 @@ from .contact import P_YSTAR, Material, pair_coefficients
 from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
                         initial_integrate, kick_factors, scratch, sleep_pass)
 from .neighbors import (Grid, build_list, cell_of, cell_rows, counting_sort, entry_cost,
-                        entry_rows, force_units, layer_units, permuted, remap_history,
-                        touch_flags, unit_work, work_cost)
+                        entry_rows, force_units, layer_units, near_cells, permuted,
+                        remap_history, touch_flags, unit_work, work_cost)
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
 from .state import State
 
@@ -304,7 +304,7 @@ class Simulation:
         offf, nbf = build_list(self.x, self.radius, self.x, self.radius, start, g, self.skin, True,
                                _row_cap(self.offf))
         offw, nbw = build_list(self.x, self.radius, self.xw, self.radw, self._startw, g,
-                               self.skin, False, _row_cap(self.offw))
+                               self.skin, False, _row_cap(self.offw), self._frozen_near())
         # the work measure counts the contacts at the new positions (see work_cost)
         cost = work_cost(self.x, self.radius, self.xw, self.radw, offf, nbf, offw, nbw)
         self.units = force_units(start, g.slabs, N_UNITS, cost, offf, nbf)
@@ -320,6 +320,14 @@ class Simulation:
         self._kick_factors()
         self.x0 = self.x.copy()
         self.rebuilds += 1
+
+    def _frozen_near(self):
+        """The cells with a frozen particle among their 27 (``neighbors.near_cells``), which
+        the free-frozen list build scans; the frozen binning never changes, so computed once
+        (also for a simulation loaded from a checkpoint)."""
+        if getattr(self, "_nearw", None) is None:
+            self._nearw = near_cells(self._startw, self.grid.rows, self.grid.nc)
+        return self._nearw
 
     def _sync_touch(self):
         """The force kernel's contact flags of the list entries, from the springs (see
