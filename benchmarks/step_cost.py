@@ -70,11 +70,13 @@ def _line(sim, m):
             f"{entries:.2f} list entries per particle, {m[0] / entries:.1f} ns per entry")
 
 
-def _range_forces(sim, units):
-    """The force kernel on the rows of ``units`` (start, end) only, sums added to f, t."""
+def _range_forces(sim, units, uwork=None):
+    """The force kernel on the rows of ``units`` (bounds, as ``Simulation.units``) only, sums
+    added to f, t (no reset); ``uwork`` the units' work (None: one unit)."""
+    uwork = np.ones(units.shape[0] - 1, np.int64) if uwork is None else uwork
     compute_forces(sim.n_free, sim.x, sim.v, sim.w, sim.radius, sim.mass, sim.f, sim.t, sim.ovl,
                    sim.xw, sim.radw, sim.offf, sim.nbf, sim.rowf, sim.histf, sim.touchf, sim.offw,
-                   sim.nbw, sim.roww, sim.histw, sim.touchw, units, np.ones(1, np.int64),
+                   sim.nbw, sim.roww, sim.histw, sim.touchw, units, uwork,
                    sim.pff, sim.pfw, sim.g[0], sim.g[1], sim.g[2], sim.dt, False, False, _NO_REC,
                    _NO_REC, sim._scr, sim._sci, None, 0, 0.0, False)
 
@@ -124,13 +126,8 @@ def parts(beds, repeats, steps):
                     sim.touchw, sim.exit_step, sim.exit_face)
             saved = [a.copy() for a in kept]
 
-            def forces():  # the sums added to f, t (no reset: that is the drift pass's)
-                compute_forces(n, sim.x, sim.v, sim.w, sim.radius, sim.mass, sim.f, sim.t,
-                               sim.ovl, sim.xw, sim.radw, sim.offf, sim.nbf, sim.rowf, sim.histf,
-                               sim.touchf, sim.offw, sim.nbw, sim.roww, sim.histw, sim.touchw,
-                               sim.units, sim.uwork, sim.pff, sim.pfw, sim.g[0], sim.g[1],
-                               sim.g[2], sim.dt, False, False, _NO_REC, _NO_REC, sim._scr,
-                               sim._sci, None, 0, 0.0, False)
+            def forces():  # the engine's units; the sums added to f, t (the drift pass resets)
+                _range_forces(sim, sim.units, sim.uwork)
 
             def drift():  # the pass the time loop runs first in each step (kicks fused)
                 initial_integrate(n, sim.x, sim.v, sim.w, sim.f, sim.t, sim._hm, sim._hr,
