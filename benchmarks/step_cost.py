@@ -9,6 +9,7 @@ particle-step, the rebuilds' share and the rest. Give N several times (e.g. 1000
     python benchmarks/step_cost.py 10000 1000000 200000 --interleave --repeats 7
     python benchmarks/step_cost.py 1000000 --ranges 2000 10000 50000 200000 1000000
     python benchmarks/step_cost.py 10000 1000000 --parts --repeats 7
+    python benchmarks/step_cost.py 1000000 --blocks 1024,4 512,4 2048,4 --repeats 5
 
 With ``--interleave`` the summary also gives each case's ratio to the first case round by
 round (each round's blocks follow one another within minutes), the median of those and their
@@ -25,6 +26,14 @@ rounds: whole steps (blocks of ``--steps`` steps of ``Simulation.run``, rebuilds
 the force kernel alone on the engine's own units, and the drift pass alone (half kicks,
 drift, exit flags, the next force sum started: what the time loop runs before the force
 kernel), each part repeated on the same state, which is restored after each round.
+
+``--blocks BC,SL ...``: the blocked cell order's parameters (``neighbors.BLOCK_CELLS``,
+``SLAB_LAYERS``; the first pair is the reference) on this host's caches. One bed of N is
+settled, then re-created from its settled positions and velocities once per pair (springs
+start from zero in each, the same for all) and run 200 steps; the pairs then alternate over
+``--repeats`` rounds: the force kernel alone (the engine's units) and a block of ``--steps``
+whole steps. Grids with at most ``neighbors.LAYER_CELLS`` cells per layer are not blocked
+(the 10^4 bed): give a bed large enough.
 """
 
 from __future__ import annotations
@@ -40,7 +49,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import random_pack_in_box, time_rebuilds  # noqa: E402
 
-from tpmsflow.dem import Material, Simulation  # noqa: E402
+from tpmsflow.dem import Material, Simulation, neighbors  # noqa: E402
+from tpmsflow.dem.state import State  # noqa: E402
 from tpmsflow.dem.integrate import compute_forces, initial_integrate  # noqa: E402
 
 #: bytes the force kernel reads per particle (x, v, w, f, t, radius, mass) and per list entry
@@ -155,6 +165,72 @@ def parts(beds, repeats, steps):
               "recorded last step, guard checks)", flush=True)
 
 
+def blocks(sim, st, lo, hi, material, pairs, repeats, steps):
+    """``--blocks``: the settled ``sim`` (from state ``st`` in the box [lo, hi]) re-created with
+    each (block cells, slab layers) of ``pairs``; force kernel alone and whole steps, ns per
+    particle, the pairs alternating over ``repeats`` rounds, each against the first pair."""
+    where = {int(p): k for k, p in enumerate(st.pid)}
+    rows = np.array([where[int(p)] for p in sim.pid], np.int64)
+    x, v, w = st.x.copy(), st.v.copy(), st.w.copy()
+    x[rows], v[rows], w[rows] = sim.x, sim.v, sim.w
+    settled = State(x, v, w, st.radius.copy(), st.mass.copy(), st.kind.copy(), st.pid.copy())
+    layer = int(sim.grid.nc[0] * sim.grid.nc[1])
+    if layer <= neighbors.LAYER_CELLS:
+        print(f"note: {layer} cells per z-layer <= LAYER_CELLS = {neighbors.LAYER_CELLS}: this "
+              "grid is ordered z-major whatever the pairs (give a larger bed)", flush=True)
+    kept_globals = neighbors.BLOCK_CELLS, neighbors.SLAB_LAYERS
+    sims = {}
+    try:
+        for bc, sl in pairs:
+            neighbors.BLOCK_CELLS, neighbors.SLAB_LAYERS = bc, sl
+            s = Simulation(settled, lo, hi, material, dt=sim.dt, n_threads=1)
+            s.run(200)
+            sims[(bc, sl)] = s
+            print(f"blocks of {bc} cells, slabs of {sl} layers: {len(s.grid.slabs) - 1} slabs, "
+                  f"{s.units.shape[0] - 1} force units", flush=True)
+    finally:
+        neighbors.BLOCK_CELLS, neighbors.SLAB_LAYERS = kept_globals
+    out = {}
+    for r in range(repeats):
+        for key in (list(sims) if r % 2 == 0 else list(sims)[::-1]):
+            s = sims[key]
+            kept = (s.f, s.t, s.histf, s.histw, s.touchf, s.touchw)
+            saved = [a.copy() for a in kept]
+            _range_forces(s, s.units, s.uwork)
+            t0 = time.perf_counter()
+            for _ in range(3):
+                _range_forces(s, s.units, s.uwork)
+            kernel = (time.perf_counter() - t0) / 3 / s.n_free * 1e9
+            for dst, src in zip(kept, saved):
+                dst[...] = src
+            p0 = s.particle_steps
+            t0 = time.perf_counter()
+            s.run(steps)
+            whole = (time.perf_counter() - t0) / (s.particle_steps - p0) * 1e9
+            out.setdefault(key, []).append((kernel, whole))
+            print(f"round {r}: blocks {key[0]}, slabs {key[1]}: force kernel {kernel:.1f}, whole "
+                  f"steps {whole:.1f} ns per particle", flush=True)
+    ref = out[tuple(pairs[0])]
+    for (bc, sl), got in out.items():
+        med = [float(np.median([g[c] for g in got])) for c in range(2)]
+        rel = [float(np.median([g[c] / f[c] for g, f in zip(got, ref)])) for c in range(2)]
+        print(f"blocks {bc}, slabs {sl}: medians force kernel {med[0]:.1f}, whole steps "
+              f"{med[1]:.1f} ns per particle; round by round against blocks {pairs[0][0]}, "
+              f"slabs {pairs[0][1]}: {rel[0]:.3f}, {rel[1]:.3f}", flush=True)
+
+
+def _pair(text):
+    """``BC,SL`` of ``--blocks``: two integers >= 1."""
+    try:
+        bc, sl = (int(a) for a in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected BLOCK_CELLS,SLAB_LAYERS, e.g. "
+                                         "1024,4") from None
+    if bc < 1 or sl < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: block cells and slab layers must be >= 1")
+    return bc, sl
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("n", type=int, nargs="+")
@@ -172,6 +248,9 @@ def main(argv=None):
     ap.add_argument("--parts", action="store_true",
                     help="whole steps, the force kernel alone and the drift pass alone on each "
                          "bed, the beds alternating over --repeats rounds")
+    ap.add_argument("--blocks", type=_pair, nargs="+", metavar="BC,SL",
+                    help="re-create one settled bed of N with each blocked cell order (block "
+                         "cells, slab layers; the first is the reference) and time them in turn")
     ap.add_argument("--reps", type=int, default=0,
                     help="evaluations per range and round (0: ~2e6 particle evaluations)")
     args = ap.parse_args(argv)
@@ -182,6 +261,16 @@ def main(argv=None):
         sim = Simulation(st, lo, hi, Material(cohesion=args.kc), dt=1e-6, n_threads=1)
         sim.run(args.settle)
         return sim, time_rebuilds(sim)
+
+    if args.blocks:
+        if len(args.n) != 1:
+            ap.error(f"--blocks takes one bed size N, got {len(args.n)}: {args.n}")
+        st, lo, hi = random_pack_in_box(args.n[0])
+        sim = Simulation(st, lo, hi, Material(cohesion=args.kc), dt=1e-6, n_threads=1)
+        sim.run(args.settle)
+        blocks(sim, st, lo, hi, Material(cohesion=args.kc), args.blocks, args.repeats,
+               args.steps)
+        return
 
     if args.ranges:
         if len(args.n) != 1:

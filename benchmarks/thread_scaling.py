@@ -28,6 +28,14 @@ medians 1.76-1.78x, fastest blocks (90th percentile) 1.86-1.90x; see benchmarks/
 
     python benchmarks/thread_scaling.py                       # dense settled 10k SJKR bed
     python benchmarks/thread_scaling.py --n 50000 --kc 0 --rounds 15
+    python benchmarks/thread_scaling.py --split --rounds 9     # the force kernel's split
+
+``--split``: whether the force kernel's split of the work between the two threads is what
+limits its scaling. Each phase's two groups of units (what each thread gets, by the engine's
+own dealing rule ``neighbors.unit_group``) are timed alone on 1 thread, and each phase on 1
+and on 2 threads, round by round. Printed: the split's balance by time (the phases' total
+over 2 x the slower groups: 1 = both threads equally busy) and so the bound it puts on the
+kernel's scaling, beside each phase's measured scaling.
 """
 
 from __future__ import annotations
@@ -45,6 +53,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import random_pack_in_box  # noqa: E402
 
 from tpmsflow.dem import Material, Simulation  # noqa: E402  (puts the OpenMP layer first)
+from tpmsflow.dem.integrate import _unit_forces, scratch  # noqa: E402
+from tpmsflow.dem.neighbors import unit_group  # noqa: E402
+
+_NO_REC = np.zeros((0, 3))
 
 #: float64 per thread in the throughput probe: 4160 B, well inside any L1d
 PROBE_ROW = 520
@@ -88,6 +100,76 @@ def probe(reps=400_000, chain=8_000_000):
     return t[1][0] / t[2][0], t[1][1] / t[2][1]
 
 
+def _phase(sim, phase, units, uwork, scr):
+    """One phase of the force kernel on ``units`` (sums added to f, t), scratch ``scr``."""
+    _unit_forces(phase, units, uwork, sim.x, sim.v, sim.w, sim.radius, sim.mass, sim.f, sim.t,
+                 sim.ovl, sim.xw, sim.radw, sim.offf, sim.nbf, sim.rowf, sim.histf, sim.touchf,
+                 sim.offw, sim.nbw, sim.roww, sim.histw, sim.touchw, sim.pff, sim.pfw, sim.dt,
+                 False, False, _NO_REC, _NO_REC, scr[0], scr[1], None, 0, 0.0)
+
+
+def split(sim, rounds):
+    """``--split``: each phase's two thread groups alone on 1 thread, each phase on 1 and 2
+    threads [us], ``rounds`` rounds on the same state (restored after each timing)."""
+    units, uwork = sim.units, sim.uwork
+    nu = units.shape[0] - 1
+    groups = {}
+    for p in range(2):
+        nph = (nu - p + 1) // 2
+        total = int(sum(uwork[2 * uu + p] for uu in range(nph)))
+        done = 0
+        for uu in range(nph):
+            u = 2 * uu + p
+            groups.setdefault((p, unit_group(2, done, int(uwork[u]), total)), []).append(u)
+            done += int(uwork[u])
+    print(f"# {nu} force units; " + "; ".join(
+        f"phase {p} group {g}: units {us[0]}-{us[-1]}, work {int(uwork[us].sum())}"
+        for (p, g), us in sorted(groups.items())), flush=True)
+    kept = (sim.f, sim.t, sim.histf, sim.histw, sim.touchf, sim.touchw)
+    saved = [a.copy() for a in kept]
+    cnt = max(5, int(3e6 // sim.n_free))
+    one, two = scratch(1), scratch(2)
+    t = {}
+
+    def timed(key, fn):
+        fn()
+        t0 = time.perf_counter()
+        for _ in range(cnt):
+            fn()
+        t.setdefault(key, []).append((time.perf_counter() - t0) / cnt * 1e6)
+        for dst, src in zip(kept, saved):
+            dst[...] = src
+
+    for r in range(rounds):
+        numba.set_num_threads(1)
+        for (p, g), us in sorted(groups.items()):
+            # the group's units are every other unit of a slice of the bounds: phase 0 of it
+            sl, wk = units[us[0]:us[-1] + 2], uwork[us[0]:us[-1] + 1]
+            timed((p, g), lambda: _phase(sim, 0, sl, wk, one))
+        for p in range(2):
+            timed((p, "1 thread"), lambda: _phase(sim, p, units, uwork, one))
+        numba.set_num_threads(2)
+        for p in range(2):
+            timed((p, "2 threads"), lambda: _phase(sim, p, units, uwork, two))
+        print(f"round {r}: " + "; ".join(
+            f"phase {p}: groups " + " / ".join(f"{t[(p, g)][-1]:.0f}" for g in range(2)
+                                             if (p, g) in t)
+            + f" us alone, the phase {t[(p, '1 thread')][-1]:.0f} / "
+            f"{t[(p, '2 threads')][-1]:.0f} us on 1 / 2 threads" for p in range(2)), flush=True)
+    m = {k: float(np.median(v)) for k, v in t.items()}
+    # a phase of one unit has one group: its other thread idles (counted as 0 us of work)
+    slow = sum(max(m.get((p, 0), 0.0), m.get((p, 1), 0.0)) for p in range(2))
+    bal = sum(m.get((p, 0), 0.0) + m.get((p, 1), 0.0) for p in range(2)) / (2 * slow)
+    one_t = [a + b for a, b in zip(t[(0, "1 thread")], t[(1, "1 thread")])]
+    two_t = [a + b for a, b in zip(t[(0, "2 threads")], t[(1, "2 threads")])]
+    ratio = [a / b for a, b in zip(one_t, two_t)]
+    print(f"split balance by time (medians): {bal:.3f}, i.e. the split alone allows "
+          f"{2 * bal:.2f}x; the slower groups take {slow:.0f} us, both phases on 2 threads "
+          f"{m[(0, '2 threads')] + m[(1, '2 threads')]:.0f} us; force kernel 1 -> 2 threads "
+          f"round by round: median {np.median(ratio):.2f}x ({min(ratio):.2f}-{max(ratio):.2f}), "
+          f"fastest blocks {min(one_t) / min(two_t):.2f}x", flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--n", type=int, default=10000, help="free particles of the bed")
@@ -99,6 +181,9 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=11)
     ap.add_argument("--cores-threshold", type=float, default=1.8,
                     help="throughput-probe scaling above which the host gave two cores")
+    ap.add_argument("--split", action="store_true",
+                    help="time the force kernel's two thread groups alone and each phase on 1 "
+                         "and 2 threads (is the split the limit?)")
     args = ap.parse_args(argv)
     for name in ("n", "steps", "rounds"):
         if getattr(args, name) < 1:
@@ -115,6 +200,9 @@ def main(argv=None):
     for nth in (1, 2):  # first calls on each thread count outside the timing
         sim.n_threads = nth
         sim.run(5)
+    if args.split:
+        split(sim, args.rounds)
+        return
     print(f"# {sim.n_free} free particles, k_c = {args.kc:g} J m-3, {args.steps} steps per "
           f"block, numba threading layer {numba.threading_layer()}", flush=True)
     rows = []
