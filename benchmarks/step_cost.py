@@ -14,6 +14,12 @@ particle-step, the rebuilds' share and the rest. Give N several times (e.g. 1000
 With ``--interleave`` the summary also gives each case's ratio to the first case round by
 round (each round's blocks follow one another within minutes), the median of those and their
 range: on a host whose speed drifts over the run, this is steadier than the ratio of medians.
+Each round is bracketed by two probes of what one core streams from memory now (a
+read-modify-write pass over ``PROBE_MB`` MB, far beyond the caches; GB/s): on a shared VM the
+beds that stream from memory slow down with the other guests' memory traffic and the 10^4
+bed, which runs from the caches, hardly does (2026-12-19: 10^6 / 10^4 1.22 in a quiet stretch,
+1.51 forty minutes later). The summary repeats the ratios over the rounds whose lower probe
+reached ``--quiet`` x the best probe of the run.
 
 ``--ranges``: where memory becomes the limit. The force kernel alone (forces, torques, springs;
 no drift, no rebuild) on the rows of a range of m particles in the middle of one settled bed of
@@ -45,6 +51,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+from numba import njit
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import random_pack_in_box, time_rebuilds  # noqa: E402
@@ -58,6 +65,23 @@ from tpmsflow.dem.integrate import compute_forces, initial_integrate  # noqa: E4
 STATE_BYTES = 5 * 3 * 8 + 2 * 8
 ENTRY_BYTES = 4 + 4 + 1 + 3 * 8
 _NO_REC = np.zeros((0, 3))
+#: size of the memory-bandwidth probe's buffer [MB]: ~10x the largest L3 met here (32 MB)
+PROBE_MB = 256
+
+
+@njit(cache=True)
+def _stream(buf, passes):
+    for _ in range(passes):
+        for i in range(buf.shape[0]):
+            buf[i] = buf[i] * 0.999999 + 1e-9
+
+
+def bandwidth(buf, passes=2):
+    """What one thread streams from memory now [GB/s]: read-modify-write passes over ``buf``
+    (each byte read and written once per pass)."""
+    t0 = time.perf_counter()
+    _stream(buf, passes)
+    return 2 * buf.nbytes * passes / (time.perf_counter() - t0) / 1e9
 
 
 def _measure(sim, spent, steps):
@@ -251,9 +275,14 @@ def main(argv=None):
     ap.add_argument("--blocks", type=_pair, nargs="+", metavar="BC,SL",
                     help="re-create one settled bed of N with each blocked cell order (block "
                          "cells, slab layers; the first is the reference) and time them in turn")
+    ap.add_argument("--quiet", type=float, default=0.9,
+                    help="--interleave: a round counts as quiet when its lower bandwidth probe "
+                         "reached this fraction of the run's best probe (0-1]")
     ap.add_argument("--reps", type=int, default=0,
                     help="evaluations per range and round (0: ~2e6 particle evaluations)")
     args = ap.parse_args(argv)
+    if not 0.0 < args.quiet <= 1.0:
+        ap.error(f"--quiet = {args.quiet}: must be in (0, 1]")
     numba.set_num_threads(1)
 
     def settled_bed(n):
@@ -291,23 +320,40 @@ def main(argv=None):
                 print(_line(sim, _measure(sim, spent, args.steps)), flush=True)
         return
     cases = [settled_bed(n) + ([],) for n in dict.fromkeys(args.n)]  # each size once
+    buf = np.ones(PROBE_MB * 2**20 // 8)
+    bandwidth(buf, 1)  # compiled and the buffer's pages touched outside the probes
+    probes = []
     for r in range(args.repeats):
+        before = bandwidth(buf)
         for sim, spent, out in cases:
             out.append(_measure(sim, spent, args.steps))
             print(f"round {r}: " + _line(sim, out[-1]), flush=True)
-    ref = None
-    first = [m[0] for m in cases[0][2]]
-    for sim, _, out in cases:
-        med = float(np.median([m[0] for m in out]))
-        entries = (sim.nbf.size + sim.nbw.size) / sim.n_free
-        ref = ref or (med, med / entries)
-        # each round's ratio to the first case's block of the same round (minutes apart, not
-        # the whole run): less exposed to the host's drift than the ratio of the medians
-        paired = [m[0] / f for m, f in zip(out, first)]
-        print(f"N = {sim.n_free}: median {med:.1f} ns per particle-step ({med / ref[0]:.2f} x the "
-              f"first case), {med / entries:.1f} ns per list entry "
-              f"({med / entries / ref[1]:.2f} x); round by round {np.median(paired):.2f} x the "
-              f"first case (median; {min(paired):.2f}-{max(paired):.2f})", flush=True)
+        probes.append(min(before, bandwidth(buf)))
+        print(f"round {r}: memory probe (lower of before / after) {probes[-1]:.1f} GB/s",
+              flush=True)
+    quiet = [r for r, b in enumerate(probes) if b >= args.quiet * max(probes)]
+
+    def summary(rounds, label):
+        print(f"{label} ({len(rounds)} of {len(probes)} rounds; memory probe median "
+              f"{np.median([probes[r] for r in rounds]):.1f} GB/s):", flush=True)
+        ref = None
+        first = [cases[0][2][r][0] for r in rounds]
+        for sim, _, out in cases:
+            got = [out[r][0] for r in rounds]
+            med = float(np.median(got))
+            entries = (sim.nbf.size + sim.nbw.size) / sim.n_free
+            ref = ref or (med, med / entries)
+            # each round's ratio to the first case's block of the same round (minutes apart,
+            # not the whole run): less exposed to the host's drift than the ratio of medians
+            paired = [g / f for g, f in zip(got, first)]
+            print(f"  N = {sim.n_free}: median {med:.1f} ns per particle-step ({med / ref[0]:.2f} "
+                  f"x the first case), {med / entries:.1f} ns per list entry "
+                  f"({med / entries / ref[1]:.2f} x); round by round {np.median(paired):.2f} x "
+                  f"the first case (median; {min(paired):.2f}-{max(paired):.2f})", flush=True)
+
+    summary(list(range(len(probes))), "all rounds")
+    summary(quiet, f"quiet rounds (memory probe >= {args.quiet:g} x the best, "
+                   f"{max(probes):.1f} GB/s)")
 
 
 if __name__ == "__main__":
