@@ -17,9 +17,11 @@ range: on a host whose speed drifts over the run, this is steadier than the rati
 Each round is bracketed by two probes of what one core streams from memory now (a
 read-modify-write pass over ``PROBE_MB`` MB, far beyond the caches; GB/s): on a shared VM the
 beds that stream from memory slow down with the other guests' memory traffic and the 10^4
-bed, which runs from the caches, hardly does (2026-12-19: 10^6 / 10^4 1.22 in a quiet stretch,
-1.51 forty minutes later). The summary repeats the ratios over the rounds whose lower probe
-reached ``--quiet`` x the best probe of the run.
+bed, which runs from the caches, much less (2026-12-19: 10^6 / 10^4 1.22 in a quiet stretch,
+1.51 half an hour later). The summary repeats the ratios over the rounds whose lower probe
+reached ``--quiet`` x the best probe of the run. The probe does not see CPU time taken by
+other guests: when the first case's own blocks swing (the 10^4 bed ran 85-152 ns in one
+such run), no gate makes the run usable.
 
 ``--ranges``: where memory becomes the limit. The force kernel alone (forces, torques, springs;
 no drift, no rebuild) on the rows of a range of m particles in the middle of one settled bed of
