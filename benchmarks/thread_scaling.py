@@ -24,7 +24,8 @@ scaling over all rounds and over the two-core rounds, and the probes'; and the r
 fastest 2-thread blocks to the fastest 1-thread blocks (75th, 90th percentile and best of
 each): the other guests only ever slow a block down, so these come nearest to what the engine
 does on a quiet host (Zen 5 VM, 2026-12-19, dense 10k SJKR bed, three runs of 31 rounds:
-medians 1.76-1.78x, fastest blocks (90th percentile) 1.86-1.90x; see benchmarks/README.md).
+medians 1.76-1.78x, fastest blocks (90th percentile) 1.86-1.90x; later that night 1.81x
+over 101 rounds in a quiet stretch and 1.59-1.60x in shared ones; see benchmarks/README.md).
 
     python benchmarks/thread_scaling.py                       # dense settled 10k SJKR bed
     python benchmarks/thread_scaling.py --n 50000 --kc 0 --rounds 15
