@@ -117,12 +117,26 @@ def _range_forces(sim, units, uwork=None):
                    _NO_REC, sim._scr, sim._sci, None, 0, 0.0, False)
 
 
+def _timed_forces(sim, units, uwork, count):
+    """Seconds per call of the force kernel on ``units`` (:func:`_range_forces`): one call
+    untimed (the data in the caches, if it fits), then ``count`` timed; the sums, springs and
+    contact flags are restored afterwards, so that the state stays the bed's."""
+    kept = (sim.f, sim.t, sim.histf, sim.histw, sim.touchf, sim.touchw)
+    saved = [a.copy() for a in kept]
+    _range_forces(sim, units, uwork)
+    t0 = time.perf_counter()
+    for _ in range(count):
+        _range_forces(sim, units, uwork)
+    each = (time.perf_counter() - t0) / count
+    for dst, src in zip(kept, saved):
+        dst[...] = src
+    return each
+
+
 def ranges(sim, sizes, repeats, reps):
     """``--ranges``: ns per particle of the force kernel on ranges of ``sizes`` particles,
     each evaluated ``reps`` times in a row (0: ~2e6 particle evaluations per range)."""
     n = sim.n_free
-    kept = (sim.f, sim.t, sim.histf, sim.histw, sim.touchf, sim.touchw)
-    saved = [a.copy() for a in kept]
     out = {}
     for r in range(repeats):
         for m in sizes:
@@ -131,14 +145,8 @@ def ranges(sim, sizes, repeats, reps):
             k = int(sim.offf[a + m] - sim.offf[a] + sim.offw[a + m] - sim.offw[a])
             mb = (m * STATE_BYTES + k * ENTRY_BYTES) / 2**20
             count = int(reps) if reps > 0 else max(2, int(2e6 // m))
-            _range_forces(sim, units)  # the range's data in the caches, if it fits
-            t0 = time.perf_counter()
-            for _ in range(count):
-                _range_forces(sim, units)
-            each = (time.perf_counter() - t0) / count / m * 1e9
+            each = _timed_forces(sim, units, None, count) / m * 1e9
             out.setdefault(m, []).append(each)
-            for dst, src in zip(kept, saved):
-                dst[...] = src
             print(f"round {r}: rows of {m} particles ({k / m:.2f} entries each, {mb:.1f} MB of "
                   f"state + lists + springs): force kernel {each:.1f} ns per particle", flush=True)
     ref = None
@@ -220,15 +228,7 @@ def blocks(sim, st, lo, hi, material, pairs, repeats, steps):
     for r in range(repeats):
         for key in (list(sims) if r % 2 == 0 else list(sims)[::-1]):
             s = sims[key]
-            kept = (s.f, s.t, s.histf, s.histw, s.touchf, s.touchw)
-            saved = [a.copy() for a in kept]
-            _range_forces(s, s.units, s.uwork)
-            t0 = time.perf_counter()
-            for _ in range(3):
-                _range_forces(s, s.units, s.uwork)
-            kernel = (time.perf_counter() - t0) / 3 / s.n_free * 1e9
-            for dst, src in zip(kept, saved):
-                dst[...] = src
+            kernel = _timed_forces(s, s.units, s.uwork, 3) / s.n_free * 1e9
             p0 = s.particle_steps
             t0 = time.perf_counter()
             s.run(steps)
@@ -287,20 +287,22 @@ def main(argv=None):
         ap.error(f"--quiet = {args.quiet}: must be in (0, 1]")
     numba.set_num_threads(1)
 
-    def settled_bed(n):
+    def settle(n):
+        """(the bed's initial state, box lo, hi, the Simulation settled --settle steps)"""
         st, lo, hi = random_pack_in_box(n)
         sim = Simulation(st, lo, hi, Material(cohesion=args.kc), dt=1e-6, n_threads=1)
         sim.run(args.settle)
+        return st, lo, hi, sim
+
+    def settled_bed(n):
+        sim = settle(n)[3]
         return sim, time_rebuilds(sim)
 
     if args.blocks:
         if len(args.n) != 1:
             ap.error(f"--blocks takes one bed size N, got {len(args.n)}: {args.n}")
-        st, lo, hi = random_pack_in_box(args.n[0])
-        sim = Simulation(st, lo, hi, Material(cohesion=args.kc), dt=1e-6, n_threads=1)
-        sim.run(args.settle)
-        blocks(sim, st, lo, hi, Material(cohesion=args.kc), args.blocks, args.repeats,
-               args.steps)
+        st, lo, hi, sim = settle(args.n[0])
+        blocks(sim, st, lo, hi, sim.material, args.blocks, args.repeats, args.steps)
         return
 
     if args.ranges:
