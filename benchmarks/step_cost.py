@@ -33,7 +33,9 @@ physics per particle: the growth of the cost with m is the memory system alone.
 rounds: whole steps (blocks of ``--steps`` steps of ``Simulation.run``, rebuilds included),
 the force kernel alone on the engine's own units, and the drift pass alone (half kicks,
 drift, exit flags, the next force sum started: what the time loop runs before the force
-kernel), each part repeated on the same state, which is restored after each round.
+kernel), each part repeated on the same state, which is restored after each round. Each
+round is bracketed by the memory probes of ``--interleave``; the summary gives each part's
+ratio to the first bed's round by round, over all rounds and over the quiet ones.
 
 ``--blocks BC,SL ...``: the blocked cell order's parameters (``neighbors.BLOCK_CELLS``,
 ``SLAB_LAYERS``; the first pair is the reference) on this host's caches. One bed of N is
@@ -84,6 +86,18 @@ def bandwidth(buf, passes=2):
     t0 = time.perf_counter()
     _stream(buf, passes)
     return 2 * buf.nbytes * passes / (time.perf_counter() - t0) / 1e9
+
+
+def _probe_buffer():
+    """The probe's buffer, its pages touched and the probe compiled outside any timing."""
+    buf = np.ones(PROBE_MB * 2**20 // 8)
+    bandwidth(buf, 1)
+    return buf
+
+
+def _quiet_rounds(probes, quiet):
+    """The rounds whose probe reached ``quiet`` x the best probe of the run."""
+    return [r for r, b in enumerate(probes) if b >= quiet * max(probes)]
 
 
 def _measure(sim, spent, steps):
@@ -157,12 +171,19 @@ def ranges(sim, sizes, repeats, reps):
               f"range)", flush=True)
 
 
-def parts(beds, repeats, steps):
+def parts(beds, repeats, steps, quiet):
     """``--parts``: ns per particle of whole steps (blocks of ``steps``: long enough to hold
     the rebuilds in proportion), of the force kernel alone and of the drift pass alone on each
-    settled bed of ``beds``, the beds alternating, ``repeats`` rounds."""
+    settled bed of ``beds``, the beds alternating, ``repeats`` rounds, each round bracketed by
+    two memory probes (:func:`bandwidth`). The summary gives each part's median and, for the
+    beds after the first, each part's ratio to the first bed's round by round (median and
+    range), over all rounds and again over the rounds whose lower probe reached ``quiet`` x the
+    run's best."""
     out = {}
+    buf = _probe_buffer()
+    probes = []
     for r in range(repeats):
+        before = bandwidth(buf)
         for sim, spent in beds:
             n = sim.n_free
             cnt = max(3, int(3e6 // n))
@@ -191,12 +212,33 @@ def parts(beds, repeats, steps):
             row["steps"].append(_measure(sim, spent, steps)[0])
             print(f"round {r}: N = {n}: " + ", ".join(f"{k} {v[-1]:.1f}" for k, v in row.items())
                   + " ns per particle", flush=True)
-    for n, row in out.items():
-        med = {k: float(np.median(v)) for k, v in row.items()}
-        rest = med["steps"] - med["force kernel"] - med["drift pass"]
-        print(f"N = {n}: medians " + ", ".join(f"{k} {v:.1f}" for k, v in med.items())
-              + f" ns per particle; steps less the two parts {rest:.1f} ns (rebuilds, the "
-              "recorded last step, guard checks)", flush=True)
+        probes.append(min(before, bandwidth(buf)))
+        print(f"round {r}: memory probe (lower of before / after) {probes[-1]:.1f} GB/s",
+              flush=True)
+
+    def summary(rounds, label):
+        print(f"{label} ({len(rounds)} of {len(probes)} rounds; memory probe median "
+              f"{np.median([probes[r] for r in rounds]):.1f} GB/s):", flush=True)
+        first = next(iter(out.values()))
+        for n, row in out.items():
+            med = {k: float(np.median([v[r] for r in rounds])) for k, v in row.items()}
+            rest = med["steps"] - med["force kernel"] - med["drift pass"]
+            print(f"  N = {n}: medians " + ", ".join(f"{k} {v:.1f}" for k, v in med.items())
+                  + f" ns per particle; steps less the two parts {rest:.1f} ns (rebuilds, the "
+                  "recorded last step, guard checks)", flush=True)
+            if row is first:
+                continue
+            ratios = []
+            for k, v in row.items():
+                paired = [v[r] / first[k][r] for r in rounds]
+                ratios.append(f"{k} {np.median(paired):.3f} ({min(paired):.3f}-"
+                              f"{max(paired):.3f})")
+            print(f"    round by round against N = {next(iter(out))}: " + ", ".join(ratios),
+                  flush=True)
+
+    summary(list(range(len(probes))), "all rounds")
+    summary(_quiet_rounds(probes, quiet), f"quiet rounds (memory probe >= {quiet:g} x the best, "
+                                          f"{max(probes):.1f} GB/s)")
 
 
 def blocks(sim, st, lo, hi, material, pairs, repeats, steps):
@@ -278,8 +320,8 @@ def main(argv=None):
                     help="re-create one settled bed of N with each blocked cell order (block "
                          "cells, slab layers; the first is the reference) and time them in turn")
     ap.add_argument("--quiet", type=float, default=0.9,
-                    help="--interleave: a round counts as quiet when its lower bandwidth probe "
-                         "reached this fraction of the run's best probe (0-1]")
+                    help="--interleave, --parts: a round counts as quiet when its lower "
+                         "bandwidth probe reached this fraction of the run's best probe (0-1]")
     ap.add_argument("--reps", type=int, default=0,
                     help="evaluations per range and round (0: ~2e6 particle evaluations)")
     args = ap.parse_args(argv)
@@ -315,7 +357,8 @@ def main(argv=None):
         ranges(sim, args.ranges, args.repeats, args.reps)
         return
     if args.parts:
-        parts([settled_bed(n) for n in dict.fromkeys(args.n)], args.repeats, args.steps)
+        parts([settled_bed(n) for n in dict.fromkeys(args.n)], args.repeats, args.steps,
+              args.quiet)
         return
     if not args.interleave:
         for n in args.n:
@@ -324,8 +367,7 @@ def main(argv=None):
                 print(_line(sim, _measure(sim, spent, args.steps)), flush=True)
         return
     cases = [settled_bed(n) + ([],) for n in dict.fromkeys(args.n)]  # each size once
-    buf = np.ones(PROBE_MB * 2**20 // 8)
-    bandwidth(buf, 1)  # compiled and the buffer's pages touched outside the probes
+    buf = _probe_buffer()
     probes = []
     for r in range(args.repeats):
         before = bandwidth(buf)
@@ -335,7 +377,7 @@ def main(argv=None):
         probes.append(min(before, bandwidth(buf)))
         print(f"round {r}: memory probe (lower of before / after) {probes[-1]:.1f} GB/s",
               flush=True)
-    quiet = [r for r, b in enumerate(probes) if b >= args.quiet * max(probes)]
+    quiet = _quiet_rounds(probes, args.quiet)
 
     def summary(rounds, label):
         print(f"{label} ({len(rounds)} of {len(probes)} rounds; memory probe median "
