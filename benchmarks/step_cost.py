@@ -1,9 +1,12 @@
 """Cost per particle-step against N, with the rebuilds timed apart (issue 5, flat cost).
 
 The SJKR 35 kJ/m3 bed of ``bench_engine.py`` (dense random pack settling in a frozen box),
-1 thread, settled ``--settle`` steps, then ``--repeats`` x ``--steps`` steps; prints ns per
+1 thread, settled (at least ``--settle`` steps, then until the median speed of its particles
+is at most ``--settled``: see :func:`settled_simulation`; the settled beds are kept in
+``--cache`` for later runs), then ``--repeats`` x ``--steps`` steps; prints ns per
 particle-step, the rebuilds' share and the rest. Give N several times (e.g. 10000 1000000
-10000) to see the machine's drift between cases.
+10000) to see the machine's drift between cases. Before 2026-12-20 the beds were timed after
+1000 steps, while both were still falling and compacting (``--settled 0`` gives that back).
 
     python benchmarks/step_cost.py 10000 1000000 10000 200000
     python benchmarks/step_cost.py 10000 1000000 200000 --interleave --repeats 7
@@ -61,6 +64,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import random_pack_in_box, time_rebuilds  # noqa: E402
 
 from tpmsflow.dem import Material, Simulation, neighbors  # noqa: E402
+from tpmsflow.dem.constants import NO_EXIT  # noqa: E402
 from tpmsflow.dem.state import State  # noqa: E402
 from tpmsflow.dem.integrate import compute_forces, initial_integrate  # noqa: E402
 
@@ -98,6 +102,54 @@ def _probe_buffer():
 def _quiet_rounds(probes, quiet):
     """The rounds whose probe reached ``quiet`` x the best probe of the run."""
     return [r for r, b in enumerate(probes) if b >= quiet * max(probes)]
+
+
+def median_speed(sim):
+    """Median speed of the free particles still in the box [m s-1]."""
+    inside = sim.exit_step[:sim.n_free] == NO_EXIT
+    return float(np.median(np.linalg.norm(sim.v[:sim.n_free][inside], axis=1)))
+
+
+def settled_simulation(st, lo, hi, kc, steps, speed, max_steps, stem, block=1000):
+    """A 1-thread ``Simulation`` of the bed ``st`` (SJKR ``kc`` [J m-3], dt = 1 us) run
+    ``steps`` steps, then on in blocks of ``block`` steps until the median speed of its free
+    particles is at most ``speed`` [m s-1] (0: ``steps`` only). Raises RuntimeError if that
+    takes more than ``max_steps``.
+
+    Why: the random packing is dropped into its box and falls, then compacts; a bed of 10^6
+    (~96 d tall) takes several times longer to come to rest than one of 10^4 (~21 d), and
+    until then its particles move faster and trigger more neighbour rebuilds. Measured
+    (2026-12-20, SJKR 35 kJ/m3): after 1000 steps both beds still fall as a block (median speed
+    9.7 / 9.8 mm/s, g x 1 ms); after 2000 steps 7.6 mm/s at 10^4, 19.6 mm/s at 10^6; the 10^4
+    bed 1.4 / 0.63 mm/s after 4000 / 6000 steps. Timing such beds after a fixed number of steps
+    compares a bed at rest with one still compacting.
+
+    The settled bed is kept as a checkpoint ``<stem>_kc<kc>_v<speed>_s<steps>.npz``
+    (:meth:`Simulation.save`) and loaded from there by later runs with the same settings.
+    """
+    path = Path(f"{stem}_kc{kc:g}_v{speed:g}_s{steps}.npz")
+    mat = Material(cohesion=kc)
+    if path.exists():
+        sim = Simulation.load(path, material=mat, n_threads=1)[0]
+        sim.run(100)  # kernels loaded and the first rebuild done outside the timings
+        print(f"settled bed loaded from {path} and run 100 steps (step {sim.step}, median "
+              f"speed {median_speed(sim) * 1e3:.2f} mm/s)", flush=True)
+        return sim
+    sim = Simulation(st, lo, hi, mat, dt=1e-6, n_threads=1)
+    sim.run(steps)
+    t0 = time.perf_counter()
+    while speed > 0 and median_speed(sim) > speed:
+        if sim.step + block > max_steps:
+            raise RuntimeError(f"the bed of {sim.n_free} is not settled after {sim.step} steps "
+                               f"(median speed {median_speed(sim) * 1e3:.2f} mm/s, wanted <= "
+                               f"{speed * 1e3:g} mm/s); raise --settle-max ({max_steps})")
+        print(f"settling N = {sim.n_free}: step {sim.step}, median speed "
+              f"{median_speed(sim) * 1e3:.2f} mm/s ({time.perf_counter() - t0:.0f} s)", flush=True)
+        sim.run(block)
+    print(f"settled N = {sim.n_free} after {sim.step} steps: median speed "
+          f"{median_speed(sim) * 1e3:.2f} mm/s; kept as {path}", flush=True)
+    sim.save(path)
+    return sim
 
 
 def _measure(sim, spent, steps):
@@ -302,7 +354,15 @@ def _pair(text):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("n", type=int, nargs="+")
-    ap.add_argument("--settle", type=int, default=1000)
+    ap.add_argument("--settle", type=int, default=1000,
+                    help="steps every bed is settled at least (dt = 1 us)")
+    ap.add_argument("--settled", type=float, default=1e-3, metavar="V",
+                    help="then settle on in blocks of 1000 steps until the median speed of the "
+                         "free particles is at most V [m s-1] (0: --settle steps only)")
+    ap.add_argument("--settle-max", type=int, default=60000,
+                    help="give up settling after this many steps (the run stops)")
+    ap.add_argument("--cache", type=Path, default=Path(__file__).resolve().parent / ".cache",
+                    help="folder for the settled beds (checkpoints, reused by later runs)")
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--kc", type=float, default=35e3, help="[J m-3]")
@@ -329,11 +389,20 @@ def main(argv=None):
         ap.error(f"--quiet = {args.quiet}: must be in (0, 1]")
     numba.set_num_threads(1)
 
+    if args.settled < 0 or args.settle < 0 or args.settle_max < args.settle:
+        ap.error(f"--settle {args.settle}, --settled {args.settled:g} m/s, --settle-max "
+                 f"{args.settle_max}: need --settle >= 0, --settled >= 0 and --settle-max >= "
+                 "--settle")
+
     def settle(n):
-        """(the bed's initial state, box lo, hi, the Simulation settled --settle steps)"""
+        """(the bed's initial state, box lo, hi, the settled Simulation): see
+        :func:`settled_simulation`."""
         st, lo, hi = random_pack_in_box(n)
-        sim = Simulation(st, lo, hi, Material(cohesion=args.kc), dt=1e-6, n_threads=1)
-        sim.run(args.settle)
+        try:
+            sim = settled_simulation(st, lo, hi, args.kc, args.settle, args.settled,
+                                     args.settle_max, args.cache / f"settled_{n}_0")
+        except RuntimeError as exc:
+            sys.exit(f"step_cost.py: {exc}")
         return st, lo, hi, sim
 
     def settled_bed(n):
