@@ -65,6 +65,7 @@ from scenes import random_pack_in_box, time_rebuilds  # noqa: E402
 
 from tpmsflow.dem import Material, Simulation, neighbors  # noqa: E402
 from tpmsflow.dem.constants import NO_EXIT  # noqa: E402
+from tpmsflow.dem.run import CheckpointError  # noqa: E402
 from tpmsflow.dem.state import State  # noqa: E402
 from tpmsflow.dem.integrate import compute_forces, initial_integrate  # noqa: E402
 
@@ -130,11 +131,15 @@ def settled_simulation(st, lo, hi, kc, steps, speed, max_steps, stem, block=1000
     path = Path(f"{stem}_kc{kc:g}_v{speed:g}_s{steps}.npz")
     mat = Material(cohesion=kc)
     if path.exists():
-        sim = Simulation.load(path, material=mat, n_threads=1)[0]
-        sim.run(100)  # kernels loaded and the first rebuild done outside the timings
-        print(f"settled bed loaded from {path} and run 100 steps (step {sim.step}, median "
-              f"speed {median_speed(sim) * 1e3:.2f} mm/s)", flush=True)
-        return sim
+        try:
+            sim = Simulation.load(path, material=mat, n_threads=1)[0]
+        except CheckpointError as exc:  # e.g. written by an engine with another layout
+            print(f"{exc}: settling the bed again", flush=True)
+        else:
+            sim.run(100)  # kernels loaded and the first rebuild done outside the timings
+            print(f"settled bed loaded from {path} and run 100 steps (step {sim.step}, median "
+                  f"speed {median_speed(sim) * 1e3:.2f} mm/s)", flush=True)
+            return sim
     sim = Simulation(st, lo, hi, mat, dt=1e-6, n_threads=1)
     sim.run(steps)
     t0 = time.perf_counter()
