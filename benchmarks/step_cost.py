@@ -64,7 +64,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import random_pack_in_box, time_rebuilds  # noqa: E402
 
 from tpmsflow.dem import Material, Simulation, neighbors  # noqa: E402
-from tpmsflow.dem.constants import NO_EXIT  # noqa: E402
 from tpmsflow.dem.run import CheckpointError  # noqa: E402
 from tpmsflow.dem.state import State  # noqa: E402
 from tpmsflow.dem.integrate import compute_forces, initial_integrate  # noqa: E402
@@ -93,22 +92,32 @@ def bandwidth(buf, passes=2):
     return 2 * buf.nbytes * passes / (time.perf_counter() - t0) / 1e9
 
 
-def _probe_buffer():
-    """The probe's buffer, its pages touched and the probe compiled outside any timing."""
+def probed_rounds(repeats, one_round, summary, quiet):
+    """``one_round(r)`` for r < ``repeats``, each round between two memory probes
+    (:func:`bandwidth`, the lower one kept); then ``summary(rounds)`` over all rounds and over
+    the rounds whose probe reached ``quiet`` x the best probe of the run."""
     buf = np.ones(PROBE_MB * 2**20 // 8)
-    bandwidth(buf, 1)
-    return buf
-
-
-def _quiet_rounds(probes, quiet):
-    """The rounds whose probe reached ``quiet`` x the best probe of the run."""
-    return [r for r, b in enumerate(probes) if b >= quiet * max(probes)]
+    bandwidth(buf, 1)  # compiled and the buffer's pages touched outside the probes
+    probes = []
+    for r in range(repeats):
+        before = bandwidth(buf)
+        one_round(r)
+        probes.append(min(before, bandwidth(buf)))
+        print(f"round {r}: memory probe (lower of before / after) {probes[-1]:.1f} GB/s",
+              flush=True)
+    best = max(probes)
+    quiet_rounds = [r for r, b in enumerate(probes) if b >= quiet * best]
+    for rounds, label in ((list(range(repeats)), "all rounds"),
+                          (quiet_rounds, f"quiet rounds (memory probe >= {quiet:g} x the best, "
+                                         f"{best:.1f} GB/s)")):
+        print(f"{label} ({len(rounds)} of {repeats} rounds; memory probe median "
+              f"{np.median([probes[r] for r in rounds]):.1f} GB/s):", flush=True)
+        summary(rounds)
 
 
 def median_speed(sim):
     """Median speed of the free particles still in the box [m s-1]."""
-    inside = sim.exit_step[:sim.n_free] == NO_EXIT
-    return float(np.median(np.linalg.norm(sim.v[:sim.n_free][inside], axis=1)))
+    return float(np.median(np.linalg.norm(sim.snapshot()["velocity"], axis=1)))
 
 
 def settled_simulation(st, lo, hi, kc, steps, speed, max_steps, stem, block=1000):
@@ -143,16 +152,18 @@ def settled_simulation(st, lo, hi, kc, steps, speed, max_steps, stem, block=1000
     sim = Simulation(st, lo, hi, mat, dt=1e-6, n_threads=1)
     sim.run(steps)
     t0 = time.perf_counter()
-    while speed > 0 and median_speed(sim) > speed:
+    now = median_speed(sim)
+    while speed > 0 and now > speed:
         if sim.step + block > max_steps:
             raise RuntimeError(f"the bed of {sim.n_free} is not settled after {sim.step} steps "
-                               f"(median speed {median_speed(sim) * 1e3:.2f} mm/s, wanted <= "
+                               f"(median speed {now * 1e3:.2f} mm/s, wanted <= "
                                f"{speed * 1e3:g} mm/s); raise --settle-max ({max_steps})")
-        print(f"settling N = {sim.n_free}: step {sim.step}, median speed "
-              f"{median_speed(sim) * 1e3:.2f} mm/s ({time.perf_counter() - t0:.0f} s)", flush=True)
+        print(f"settling N = {sim.n_free}: step {sim.step}, median speed {now * 1e3:.2f} mm/s "
+              f"({time.perf_counter() - t0:.0f} s)", flush=True)
         sim.run(block)
-    print(f"settled N = {sim.n_free} after {sim.step} steps: median speed "
-          f"{median_speed(sim) * 1e3:.2f} mm/s; kept as {path}", flush=True)
+        now = median_speed(sim)
+    print(f"settled N = {sim.n_free} after {sim.step} steps: median speed {now * 1e3:.2f} mm/s; "
+          f"kept as {path}", flush=True)
     sim.save(path)
     return sim
 
@@ -237,10 +248,8 @@ def parts(beds, repeats, steps, quiet):
     range), over all rounds and again over the rounds whose lower probe reached ``quiet`` x the
     run's best."""
     out = {}
-    buf = _probe_buffer()
-    probes = []
-    for r in range(repeats):
-        before = bandwidth(buf)
+
+    def one_round(r):
         for sim, spent in beds:
             n = sim.n_free
             cnt = max(3, int(3e6 // n))
@@ -269,13 +278,8 @@ def parts(beds, repeats, steps, quiet):
             row["steps"].append(_measure(sim, spent, steps)[0])
             print(f"round {r}: N = {n}: " + ", ".join(f"{k} {v[-1]:.1f}" for k, v in row.items())
                   + " ns per particle", flush=True)
-        probes.append(min(before, bandwidth(buf)))
-        print(f"round {r}: memory probe (lower of before / after) {probes[-1]:.1f} GB/s",
-              flush=True)
 
-    def summary(rounds, label):
-        print(f"{label} ({len(rounds)} of {len(probes)} rounds; memory probe median "
-              f"{np.median([probes[r] for r in rounds]):.1f} GB/s):", flush=True)
+    def summary(rounds):
         first = next(iter(out.values()))
         for n, row in out.items():
             med = {k: float(np.median([v[r] for r in rounds])) for k, v in row.items()}
@@ -293,9 +297,7 @@ def parts(beds, repeats, steps, quiet):
             print(f"    round by round against N = {next(iter(out))}: " + ", ".join(ratios),
                   flush=True)
 
-    summary(list(range(len(probes))), "all rounds")
-    summary(_quiet_rounds(probes, quiet), f"quiet rounds (memory probe >= {quiet:g} x the best, "
-                                          f"{max(probes):.1f} GB/s)")
+    probed_rounds(repeats, one_round, summary, quiet)
 
 
 def blocks(sim, st, lo, hi, material, pairs, repeats, steps):
@@ -441,21 +443,13 @@ def main(argv=None):
                 print(_line(sim, _measure(sim, spent, args.steps)), flush=True)
         return
     cases = [settled_bed(n) + ([],) for n in dict.fromkeys(args.n)]  # each size once
-    buf = _probe_buffer()
-    probes = []
-    for r in range(args.repeats):
-        before = bandwidth(buf)
+
+    def one_round(r):
         for sim, spent, out in cases:
             out.append(_measure(sim, spent, args.steps))
             print(f"round {r}: " + _line(sim, out[-1]), flush=True)
-        probes.append(min(before, bandwidth(buf)))
-        print(f"round {r}: memory probe (lower of before / after) {probes[-1]:.1f} GB/s",
-              flush=True)
-    quiet = _quiet_rounds(probes, args.quiet)
 
-    def summary(rounds, label):
-        print(f"{label} ({len(rounds)} of {len(probes)} rounds; memory probe median "
-              f"{np.median([probes[r] for r in rounds]):.1f} GB/s):", flush=True)
+    def summary(rounds):
         ref = None
         first = [cases[0][2][r][0] for r in rounds]
         for sim, _, out in cases:
@@ -471,9 +465,7 @@ def main(argv=None):
                   f"({med / entries / ref[1]:.2f} x); round by round {np.median(paired):.2f} x "
                   f"the first case (median; {min(paired):.2f}-{max(paired):.2f})", flush=True)
 
-    summary(list(range(len(probes))), "all rounds")
-    summary(quiet, f"quiet rounds (memory probe >= {args.quiet:g} x the best, "
-                   f"{max(probes):.1f} GB/s)")
+    probed_rounds(args.repeats, one_round, summary, args.quiet)
 
 
 if __name__ == "__main__":
