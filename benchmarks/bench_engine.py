@@ -2,8 +2,10 @@
 spheres settling under gravity in an open box of frozen spheres.
 
 SPEC material, dt = 1 us, N in {10k, 50k, 200k}, k_c in {0, 35} kJ/m3, 1 and 2 threads.
-Each case is first settled (``--settle`` steps, not timed; compile time excluded), then timed
-over ``--steps`` steps, ``--repeats`` times, alternating thread counts. Prints the median
+Each case is first settled (at least ``--settle`` steps, then until the median speed is at most
+``--settled``, not timed; kept in ``--cache`` for later runs: ``scenes.settled_simulation``;
+compile time excluded), then timed over ``--steps`` steps, ``--repeats`` times, alternating
+thread counts. Prints the median
 particle-steps per second (wall clock; and per CPU-second of the process, which is less
 sensitive to other load on the machine), mean contacts per particle, rebuilds per 1000 steps
 and peak RSS.
@@ -27,7 +29,8 @@ import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import random_pack_in_box, settling_pack  # noqa: E402
+from scenes import (add_settle_arguments, check_settle_arguments, random_pack_in_box,  # noqa: E402
+                    settled_simulation, settling_pack)
 
 from tpmsflow.dem import Material, Simulation  # noqa: E402
 
@@ -41,11 +44,15 @@ def engine_bytes(sim) -> int:
     return sum(a.nbytes for a in vars(sim).values() if isinstance(a, np.ndarray))
 
 
-def bench_case(n, kc, threads, settle, steps, repeats):
+def bench_case(n, kc, threads, args):
     state, lo, hi = random_pack_in_box(n)
     rss0 = peak_rss_mb()
-    sim = Simulation(state, lo, hi, Material(cohesion=kc), dt=1e-6, n_threads=max(threads))
-    sim.run(settle)
+    try:
+        sim = settled_simulation(state, lo, hi, kc, args.settle, args.settled, args.settle_max,
+                                 args.cache / f"settled_{n}_0", threads=max(threads))
+    except RuntimeError as exc:
+        sys.exit(f"bench_engine.py: {exc}")
+    steps, repeats = args.steps, args.repeats
     rates = {t: [] for t in threads}
     cpu_rates = {t: [] for t in threads}
     contacts, rebuilds = [], []
@@ -74,10 +81,11 @@ def main(argv=None):
     ap.add_argument("--n", type=int, nargs="+", default=[10_000, 50_000, 200_000])
     ap.add_argument("--kc", type=float, nargs="+", default=[0.0, 35e3], help="[J m-3]")
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    ap.add_argument("--settle", type=int, default=2000)
+    add_settle_arguments(ap)
     ap.add_argument("--steps", type=int, default=500)
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)
+    check_settle_arguments(ap, args)
     # compile once on a tiny scene so no timed run pays for it
     st, lo, hi = settling_pack(500)
     Simulation(st, lo, hi, Material(cohesion=1.0)).run(20)
@@ -90,7 +98,7 @@ def main(argv=None):
     print("|---" * (8 + 2 * len(args.threads)) + "|")
     for n in args.n:
         for kc in args.kc:
-            r = bench_case(n, kc, args.threads, args.settle, args.steps, args.repeats)
+            r = bench_case(n, kc, args.threads, args)
             rates = [r["rates"][t] for t in args.threads]
             sp = rates[-1] / rates[0] if len(rates) > 1 else 1.0
             cpu = [r["cpu_rates"][t] for t in args.threads]

@@ -2,8 +2,8 @@
 
 The SJKR 35 kJ/m3 bed of ``bench_engine.py`` (dense random pack settling in a frozen box),
 1 thread, settled (at least ``--settle`` steps, then until the median speed of its particles
-is at most ``--settled``: see :func:`settled_simulation`; the settled beds are kept in
-``--cache`` for later runs), then ``--repeats`` x ``--steps`` steps; prints ns per
+is at most ``--settled`` at two checks 1000 steps apart: see :func:`scenes.settled_simulation`;
+the settled beds are kept in ``--cache`` for later runs), then ``--repeats`` x ``--steps`` steps; prints ns per
 particle-step, the rebuilds' share and the rest. Give N several times (e.g. 10000 1000000
 10000) to see the machine's drift between cases. Before 2026-12-20 the beds were timed after
 1000 steps, while both were still falling and compacting (``--settled 0`` gives that back).
@@ -61,10 +61,10 @@ import numpy as np
 from numba import njit
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import random_pack_in_box, time_rebuilds  # noqa: E402
+from scenes import (add_settle_arguments, check_settle_arguments, settled_bed,  # noqa: E402
+                    time_rebuilds)
 
-from tpmsflow.dem import Material, Simulation, neighbors  # noqa: E402
-from tpmsflow.dem.run import CheckpointError  # noqa: E402
+from tpmsflow.dem import Simulation, neighbors  # noqa: E402
 from tpmsflow.dem.state import State  # noqa: E402
 from tpmsflow.dem.integrate import compute_forces, initial_integrate  # noqa: E402
 
@@ -113,59 +113,6 @@ def probed_rounds(repeats, one_round, summary, quiet):
         print(f"{label} ({len(rounds)} of {repeats} rounds; memory probe median "
               f"{np.median([probes[r] for r in rounds]):.1f} GB/s):", flush=True)
         summary(rounds)
-
-
-def median_speed(sim):
-    """Median speed of the free particles still in the box [m s-1]."""
-    return float(np.median(np.linalg.norm(sim.snapshot()["velocity"], axis=1)))
-
-
-def settled_simulation(st, lo, hi, kc, steps, speed, max_steps, stem, block=1000):
-    """A 1-thread ``Simulation`` of the bed ``st`` (SJKR ``kc`` [J m-3], dt = 1 us) run
-    ``steps`` steps, then on in blocks of ``block`` steps until the median speed of its free
-    particles is at most ``speed`` [m s-1] (0: ``steps`` only). Raises RuntimeError if that
-    takes more than ``max_steps``.
-
-    Why: the random packing is dropped into its box and falls, then compacts; a bed of 10^6
-    (~96 d tall) takes several times longer to come to rest than one of 10^4 (~21 d), and
-    until then its particles move faster and trigger more neighbour rebuilds. Measured
-    (2026-12-20, SJKR 35 kJ/m3): after 1000 steps both beds still fall as a block (median speed
-    9.7 / 9.8 mm/s, g x 1 ms); after 2000 steps 7.6 mm/s at 10^4, 19.6 mm/s at 10^6; the 10^4
-    bed 1.4 / 0.63 mm/s after 4000 / 6000 steps. Timing such beds after a fixed number of steps
-    compares a bed at rest with one still compacting.
-
-    The settled bed is kept as a checkpoint ``<stem>_kc<kc>_v<speed>_s<steps>.npz``
-    (:meth:`Simulation.save`) and loaded from there by later runs with the same settings.
-    """
-    path = Path(f"{stem}_kc{kc:g}_v{speed:g}_s{steps}.npz")
-    mat = Material(cohesion=kc)
-    if path.exists():
-        try:
-            sim = Simulation.load(path, material=mat, n_threads=1)[0]
-        except CheckpointError as exc:  # e.g. written by an engine with another layout
-            print(f"{exc}: settling the bed again", flush=True)
-        else:
-            sim.run(100)  # kernels loaded and the first rebuild done outside the timings
-            print(f"settled bed loaded from {path} and run 100 steps (step {sim.step}, median "
-                  f"speed {median_speed(sim) * 1e3:.2f} mm/s)", flush=True)
-            return sim
-    sim = Simulation(st, lo, hi, mat, dt=1e-6, n_threads=1)
-    sim.run(steps)
-    t0 = time.perf_counter()
-    now = median_speed(sim)
-    while speed > 0 and now > speed:
-        if sim.step + block > max_steps:
-            raise RuntimeError(f"the bed of {sim.n_free} is not settled after {sim.step} steps "
-                               f"(median speed {now * 1e3:.2f} mm/s, wanted <= "
-                               f"{speed * 1e3:g} mm/s); raise --settle-max ({max_steps})")
-        print(f"settling N = {sim.n_free}: step {sim.step}, median speed {now * 1e3:.2f} mm/s "
-              f"({time.perf_counter() - t0:.0f} s)", flush=True)
-        sim.run(block)
-        now = median_speed(sim)
-    print(f"settled N = {sim.n_free} after {sim.step} steps: median speed {now * 1e3:.2f} mm/s; "
-          f"kept as {path}", flush=True)
-    sim.save(path)
-    return sim
 
 
 def _measure(sim, spent, steps):
@@ -361,15 +308,7 @@ def _pair(text):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("n", type=int, nargs="+")
-    ap.add_argument("--settle", type=int, default=1000,
-                    help="steps every bed is settled at least (dt = 1 us)")
-    ap.add_argument("--settled", type=float, default=1e-3, metavar="V",
-                    help="then settle on in blocks of 1000 steps until the median speed of the "
-                         "free particles is at most V [m s-1] (0: --settle steps only)")
-    ap.add_argument("--settle-max", type=int, default=60000,
-                    help="give up settling after this many steps (the run stops)")
-    ap.add_argument("--cache", type=Path, default=Path(__file__).resolve().parent / ".cache",
-                    help="folder for the settled beds (checkpoints, reused by later runs)")
+    add_settle_arguments(ap)
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--kc", type=float, default=35e3, help="[J m-3]")
@@ -396,23 +335,14 @@ def main(argv=None):
         ap.error(f"--quiet = {args.quiet}: must be in (0, 1]")
     numba.set_num_threads(1)
 
-    if args.settled < 0 or args.settle < 0 or args.settle_max < args.settle:
-        ap.error(f"--settle {args.settle}, --settled {args.settled:g} m/s, --settle-max "
-                 f"{args.settle_max}: need --settle >= 0, --settled >= 0 and --settle-max >= "
-                 "--settle")
+    check_settle_arguments(ap, args)
 
     def settle(n):
         """(the bed's initial state, box lo, hi, the settled Simulation): see
-        :func:`settled_simulation`."""
-        st, lo, hi = random_pack_in_box(n)
-        try:
-            sim = settled_simulation(st, lo, hi, args.kc, args.settle, args.settled,
-                                     args.settle_max, args.cache / f"settled_{n}_0")
-        except RuntimeError as exc:
-            sys.exit(f"step_cost.py: {exc}")
-        return st, lo, hi, sim
+        :func:`scenes.settled_simulation`."""
+        return settled_bed(n, args.kc, args, prog="step_cost.py")
 
-    def settled_bed(n):
+    def timed_bed(n):
         sim = settle(n)[3]
         return sim, time_rebuilds(sim)
 
@@ -426,23 +356,23 @@ def main(argv=None):
     if args.ranges:
         if len(args.n) != 1:
             ap.error(f"--ranges takes one bed size N, got {len(args.n)}: {args.n}")
-        sim, _ = settled_bed(args.n[0])
+        sim, _ = timed_bed(args.n[0])
         for m in args.ranges:
             if not 1 <= m <= sim.n_free:
                 ap.error(f"--ranges {m}: a range holds 1 .. {sim.n_free} particles (the bed)")
         ranges(sim, args.ranges, args.repeats, args.reps)
         return
     if args.parts:
-        parts([settled_bed(n) for n in dict.fromkeys(args.n)], args.repeats, args.steps,
+        parts([timed_bed(n) for n in dict.fromkeys(args.n)], args.repeats, args.steps,
               args.quiet)
         return
     if not args.interleave:
         for n in args.n:
-            sim, spent = settled_bed(n)
+            sim, spent = timed_bed(n)
             for _ in range(args.repeats):
                 print(_line(sim, _measure(sim, spent, args.steps)), flush=True)
         return
-    cases = [settled_bed(n) + ([],) for n in dict.fromkeys(args.n)]  # each size once
+    cases = [timed_bed(n) + ([],) for n in dict.fromkeys(args.n)]  # each size once
 
     def one_round(r):
         for sim, spent, out in cases:

@@ -51,9 +51,9 @@ import numpy as np
 from numba import njit, prange
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import random_pack_in_box  # noqa: E402
+from scenes import add_settle_arguments, check_settle_arguments, settled_bed  # noqa: E402
 
-from tpmsflow.dem import Material, Simulation  # noqa: E402  (puts the OpenMP layer first)
+import tpmsflow.dem  # noqa: E402,F401  (puts the OpenMP layer first)
 from tpmsflow.dem.integrate import _unit_forces, scratch  # noqa: E402
 from tpmsflow.dem.neighbors import unit_group  # noqa: E402
 
@@ -175,9 +175,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--n", type=int, default=10000, help="free particles of the bed")
     ap.add_argument("--kc", type=float, default=35e3, help="cohesion k_c [J m-3]")
-    ap.add_argument("--settle", type=int, default=5000,
-                    help="steps before timing (the bed still compacts after 1000: a 50k k_c = 0 "
-                         "bed ran 1.4-1.8x faster in its first two rounds than later)")
+    # the bed is settled to rest (a 50k k_c = 0 bed timed after 1000 steps ran 1.4-1.8x faster
+    # in its first two rounds than later: it was still compacting)
+    add_settle_arguments(ap)
     ap.add_argument("--steps", type=int, default=300, help="steps per timed block")
     ap.add_argument("--rounds", type=int, default=11)
     ap.add_argument("--cores-threshold", type=float, default=1.8,
@@ -191,13 +191,12 @@ def main(argv=None):
             ap.error(f"--{name} = {getattr(args, name)}: must be >= 1")
     if not 1.0 <= args.cores_threshold <= 2.0:
         ap.error(f"--cores-threshold = {args.cores_threshold}: must be in [1, 2]")
+    check_settle_arguments(ap, args)
     if numba.config.NUMBA_NUM_THREADS < 2:
         ap.error(f"Numba has {numba.config.NUMBA_NUM_THREADS} thread(s); this needs 2")
 
     probe(1000, 1000)  # compile the probes
-    st, lo, hi = random_pack_in_box(args.n)
-    sim = Simulation(st, lo, hi, Material(cohesion=args.kc), dt=1e-6, n_threads=1)
-    sim.run(args.settle)
+    sim = settled_bed(args.n, args.kc, args, threads=2, prog="thread_scaling.py")[3]
     for nth in (1, 2):  # first calls on each thread count outside the timing
         sim.n_threads = nth
         sim.run(5)
