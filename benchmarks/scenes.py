@@ -77,9 +77,14 @@ def frozen_box_walls(lo, hi, d=D_PARTICLE, top=False):
     return w[np.sort(idx)]
 
 
-def random_pack_in_box(n_target, seed=0, d=D_PARTICLE, cache=None):
+def random_pack_in_box(n_target, seed=0, d=D_PARTICLE, cache=None, tiles=1):
     """A relaxed random packing (phi = 0.62, tpmsflow.packing) of ~n_target spheres in a cube,
     inside an open-topped box of frozen spheres; gravity makes it a dense settled bed.
+
+    ``tiles`` k > 1: k x k copies of that cube side by side (x, y), in one box k times as wide
+    and as tall as the cube: a bed of ~k^2 n_target spheres whose depth, and so whose load and
+    contacts per particle, are those of the cube's bed. The packing is relaxed in a periodic
+    box, so the copies meet without gaps or overlaps beyond the packing's own (2e-3 d).
 
     Returns (state, box_lo, box_hi). Packings are cached as .npz under ``cache``.
     """
@@ -88,6 +93,9 @@ def random_pack_in_box(n_target, seed=0, d=D_PARTICLE, cache=None):
     from tpmsflow.packing import make_packing
     from tpmsflow.params import PHI
 
+    tiles = int(tiles)
+    if tiles < 1:
+        raise ValueError(f"tiles = {tiles}: must be >= 1 (copies of the cube per side)")
     L = (n_target * np.pi / (6 * PHI)) ** (1 / 3) * d
     cache = Path(cache or Path(__file__).resolve().parent / ".cache")
     f = cache / f"pack_{n_target}_{seed}.npz"
@@ -99,11 +107,16 @@ def random_pack_in_box(n_target, seed=0, d=D_PARTICLE, cache=None):
         cache.mkdir(parents=True, exist_ok=True)
         np.savez(f, position=pos)
     a = L / 2
-    walls = frozen_box_walls((-a, -a, -a), (a, a, a), d)
+    lo = np.full(3, -a)
+    hi = np.array([-a + tiles * L, -a + tiles * L, a])
+    if tiles > 1:
+        shift = np.array([(i * L, j * L, 0.0) for i in range(tiles) for j in range(tiles)])
+        pos = (pos[None, :, :] + shift[:, None, :]).reshape(-1, 3)
+    walls = frozen_box_walls(lo, hi, d)
     allpos = np.concatenate([pos, walls])
     kind = np.concatenate([np.full(len(pos), FREE), np.full(len(walls), FROZEN)])
     state = make_state(allpos, d / 2, kind=kind)
-    return state, np.full(3, -a - 3 * d), np.full(3, a + 3 * d)
+    return state, lo - 3 * d, hi + 3 * d
 
 
 def cell_simulation(path, kc=0.0, threads=1, skin_over_d=None, **options):
@@ -249,17 +262,19 @@ def check_settle_arguments(ap, args):
                  "--settle")
 
 
-def settled_bed(n, kc, args, threads=1, prog="benchmark"):
+def settled_bed(n, kc, args, threads=1, prog="benchmark", tiles=1):
     """(initial state, box lo, hi, settled ``Simulation``) of the bed of
-    :func:`random_pack_in_box` with ~n particles, settled as the options of
-    :func:`add_settle_arguments` in ``args`` say (:func:`settled_simulation`); a bed that does
-    not settle within ``--settle-max`` stops the script with the message."""
+    :func:`random_pack_in_box` with ~n particles per cube and ``tiles`` x ``tiles`` cubes,
+    settled as the options of :func:`add_settle_arguments` in ``args`` say
+    (:func:`settled_simulation`); a bed that does not settle within ``--settle-max`` stops the
+    script with the message."""
     import sys
 
-    st, lo, hi = random_pack_in_box(n)
+    st, lo, hi = random_pack_in_box(n, tiles=tiles)
+    stem = f"settled_{n}_0" if tiles == 1 else f"settled_{n}_0_tiles{tiles}x{tiles}"
     try:
         sim = settled_simulation(st, lo, hi, kc, args.settle, args.settled, args.settle_max,
-                                 args.cache / f"settled_{n}_0", threads=threads)
+                                 args.cache / stem, threads=threads)
     except RuntimeError as exc:
         sys.exit(f"{prog}: {exc}")
     return st, lo, hi, sim

@@ -3,15 +3,20 @@
 The SJKR 35 kJ/m3 bed of ``bench_engine.py`` (dense random pack settling in a frozen box),
 1 thread, settled (at least ``--settle`` steps, then until the median speed of its particles
 is at most ``--settled`` at two checks 1000 steps apart: see :func:`scenes.settled_simulation`;
-the settled beds are kept in ``--cache`` for later runs), then ``--repeats`` x ``--steps`` steps; prints ns per
+settled on all of Numba's threads, the result is the same; the settled beds are kept in
+``--cache`` for later runs), then ``--repeats`` x ``--steps`` steps; prints ns per
 particle-step, the rebuilds' share and the rest. Give N several times (e.g. 10000 1000000
-10000) to see the machine's drift between cases. Before 2026-12-20 the beds were timed after
-1000 steps, while both were still falling and compacting (``--settled 0`` gives that back).
+10000) to see the machine's drift between cases. ``NxK`` is a bed of K x K cubes of ~N side by
+side: ~K^2 N particles at the depth of the N bed (a cube bed of 10^6 is 4.6x as deep as one of
+10^4, and its particles hold 7 % more list entries under the greater load). Before 2026-12-20
+the beds were timed after 1000 steps, while both were still falling and compacting
+(``--settled 0`` gives that back).
 
     python benchmarks/step_cost.py 10000 1000000 10000 200000
     python benchmarks/step_cost.py 10000 1000000 200000 --interleave --repeats 7
     python benchmarks/step_cost.py 1000000 --ranges 2000 10000 50000 200000 1000000
     python benchmarks/step_cost.py 10000 1000000 --parts --repeats 7
+    python benchmarks/step_cost.py 10000 10000x10 --interleave --repeats 9   # 10^6, 10^4's depth
     python benchmarks/step_cost.py 1000000 --blocks 1024,4 512,4 2048,4 --repeats 5
 
 With ``--interleave`` the summary also gives each case's ratio to the first case round by
@@ -128,9 +133,15 @@ def _measure(sim, spent, steps):
     return wall / ps * 1e9, spent['n'], spent['s'] / ps * 1e9, each
 
 
+def _name(sim):
+    """How the summaries name a bed: ``N = <free particles>``, and the cubes of a tiled bed
+    (``settle`` in :func:`main` sets ``_bench_name``)."""
+    return getattr(sim, "_bench_name", f"N = {sim.n_free}")
+
+
 def _line(sim, m):
     entries = (sim.nbf.size + sim.nbw.size) / sim.n_free
-    return (f"N = {sim.n_free}: {m[0]:.1f} ns per particle-step; {m[1]} rebuilds, {m[2]:.1f} ns "
+    return (f"{_name(sim)}: {m[0]:.1f} ns per particle-step; {m[1]} rebuilds, {m[2]:.1f} ns "
             f"per particle-step ({m[3]:.0f} ns per particle each); the rest {m[0] - m[2]:.1f} ns; "
             f"{entries:.2f} list entries per particle, {m[0] / entries:.1f} ns per entry")
 
@@ -213,7 +224,8 @@ def parts(beds, repeats, steps, quiet):
                                   sim.exit_step, sim.exit_face, sim._chunk_max, True, True,
                                   sim.g[0], sim.g[1], sim.g[2])
 
-            row = out.setdefault(n, {"steps": [], "force kernel": [], "drift pass": []})
+            row = out.setdefault(_name(sim), {"steps": [], "force kernel": [],
+                                              "drift pass": []})
             for name, fn in (("force kernel", forces), ("drift pass", drift)):
                 fn()
                 t0 = time.perf_counter()
@@ -223,15 +235,15 @@ def parts(beds, repeats, steps, quiet):
             for dst, src in zip(kept, saved):
                 dst[...] = src
             row["steps"].append(_measure(sim, spent, steps)[0])
-            print(f"round {r}: N = {n}: " + ", ".join(f"{k} {v[-1]:.1f}" for k, v in row.items())
+            print(f"round {r}: {_name(sim)}: " + ", ".join(f"{k} {v[-1]:.1f}" for k, v in row.items())
                   + " ns per particle", flush=True)
 
     def summary(rounds):
         first = next(iter(out.values()))
-        for n, row in out.items():
+        for name, row in out.items():
             med = {k: float(np.median([v[r] for r in rounds])) for k, v in row.items()}
             rest = med["steps"] - med["force kernel"] - med["drift pass"]
-            print(f"  N = {n}: medians " + ", ".join(f"{k} {v:.1f}" for k, v in med.items())
+            print(f"  {name}: medians " + ", ".join(f"{k} {v:.1f}" for k, v in med.items())
                   + f" ns per particle; steps less the two parts {rest:.1f} ns (rebuilds, the "
                   "recorded last step, guard checks)", flush=True)
             if row is first:
@@ -241,7 +253,7 @@ def parts(beds, repeats, steps, quiet):
                 paired = [v[r] / first[k][r] for r in rounds]
                 ratios.append(f"{k} {np.median(paired):.3f} ({min(paired):.3f}-"
                               f"{max(paired):.3f})")
-            print(f"    round by round against N = {next(iter(out))}: " + ", ".join(ratios),
+            print(f"    round by round against {next(iter(out))}: " + ", ".join(ratios),
                   flush=True)
 
     probed_rounds(repeats, one_round, summary, quiet)
@@ -293,6 +305,20 @@ def blocks(sim, st, lo, hi, material, pairs, repeats, steps):
               f"slabs {pairs[0][1]}: {rel[0]:.3f}, {rel[1]:.3f}", flush=True)
 
 
+def _bed(text):
+    """A bed of the command line: ``N`` (the cube bed of ~N particles) or ``NxK`` (K x K of
+    those cubes side by side: ~K^2 N particles, the depth of the N bed;
+    ``scenes.random_pack_in_box``). Returns (N, K)."""
+    try:
+        n, k = (int(a) for a in (text.split("x") if "x" in text else (text, "1")))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected N or NxK (e.g. 10000 or "
+                                         "10000x10)") from None
+    if n < 1 or k < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: N and K must be >= 1")
+    return n, k
+
+
 def _pair(text):
     """``BC,SL`` of ``--blocks``: two integers >= 1."""
     try:
@@ -307,7 +333,9 @@ def _pair(text):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("n", type=int, nargs="+")
+    ap.add_argument("n", type=_bed, nargs="+", metavar="N[xK]",
+                    help="beds: N, the cube bed of ~N particles, or NxK, K x K such cubes side "
+                         "by side (~K^2 N particles at the depth of the N bed)")
     add_settle_arguments(ap)
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--repeats", type=int, default=3)
@@ -337,10 +365,18 @@ def main(argv=None):
 
     check_settle_arguments(ap, args)
 
-    def settle(n):
+    def settle(bed):
         """(the bed's initial state, box lo, hi, the settled Simulation): see
-        :func:`scenes.settled_simulation`."""
-        return settled_bed(n, args.kc, args, prog="step_cost.py")
+        :func:`scenes.settled_simulation`; settled on every thread Numba has (the engine's
+        result does not depend on it), timed on 1."""
+        n, k = bed
+        out = settled_bed(n, args.kc, args, threads=numba.config.NUMBA_NUM_THREADS,
+                          prog="step_cost.py", tiles=k)
+        out[3].n_threads = 1
+        if k > 1:
+            out[3]._bench_name = f"N = {out[3].n_free} ({k} x {k} cubes of {n})"
+        numba.set_num_threads(1)  # the kernels called directly (--parts, --ranges) too
+        return out
 
     def timed_bed(n):
         sim = settle(n)[3]
@@ -390,7 +426,7 @@ def main(argv=None):
             # each round's ratio to the first case's block of the same round (minutes apart,
             # not the whole run): less exposed to the host's drift than the ratio of medians
             paired = [g / f for g, f in zip(got, first)]
-            print(f"  N = {sim.n_free}: median {med:.1f} ns per particle-step ({med / ref[0]:.2f} "
+            print(f"  {_name(sim)}: median {med:.1f} ns per particle-step ({med / ref[0]:.2f} "
                   f"x the first case), {med / entries:.1f} ns per list entry "
                   f"({med / entries / ref[1]:.2f} x); round by round {np.median(paired):.2f} x "
                   f"the first case (median; {min(paired):.2f}-{max(paired):.2f})", flush=True)
