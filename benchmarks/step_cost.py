@@ -305,30 +305,30 @@ def blocks(sim, st, lo, hi, material, pairs, repeats, steps):
               f"slabs {pairs[0][1]}: {rel[0]:.3f}, {rel[1]:.3f}", flush=True)
 
 
+def _two_counts(text, sep, form, names, second=None):
+    """Two integers >= 1 written ``A<sep>B`` (just ``A``: B = ``second``, where not None);
+    ``form`` and ``names`` word the errors."""
+    parts = (text, str(second)) if second is not None and sep not in text else text.split(sep)
+    try:
+        a, b = (int(x) for x in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected {form}") from None
+    if a < 1 or b < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: {names} must be >= 1")
+    return a, b
+
+
 def _bed(text):
     """A bed of the command line: ``N`` (the cube bed of ~N particles) or ``NxK`` (K x K of
     those cubes side by side: ~K^2 N particles, the depth of the N bed;
     ``scenes.random_pack_in_box``). Returns (N, K)."""
-    try:
-        n, k = (int(a) for a in (text.split("x") if "x" in text else (text, "1")))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected N or NxK (e.g. 10000 or "
-                                         "10000x10)") from None
-    if n < 1 or k < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: N and K must be >= 1")
-    return n, k
+    return _two_counts(text, "x", "N or NxK (e.g. 10000 or 10000x10)", "N and K", second=1)
 
 
 def _pair(text):
     """``BC,SL`` of ``--blocks``: two integers >= 1."""
-    try:
-        bc, sl = (int(a) for a in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected BLOCK_CELLS,SLAB_LAYERS, e.g. "
-                                         "1024,4") from None
-    if bc < 1 or sl < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: block cells and slab layers must be >= 1")
-    return bc, sl
+    return _two_counts(text, ",", "BLOCK_CELLS,SLAB_LAYERS, e.g. 1024,4",
+                       "block cells and slab layers")
 
 
 def main(argv=None):
