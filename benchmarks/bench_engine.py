@@ -5,10 +5,9 @@ SPEC material, dt = 1 us, N in {10k, 50k, 200k}, k_c in {0, 35} kJ/m3, 1 and 2 t
 Each case is first settled (at least ``--settle`` steps, then until the median speed is at most
 ``--settled``, not timed; kept in ``--cache`` for later runs: ``scenes.settled_simulation``;
 compile time excluded), then timed over ``--steps`` steps, ``--repeats`` times, alternating
-thread counts. Prints the median
-particle-steps per second (wall clock; and per CPU-second of the process, which is less
-sensitive to other load on the machine), mean contacts per particle, rebuilds per 1000 steps
-and peak RSS.
+thread counts. Prints the median particle-steps per second (wall clock; and per CPU-second of
+the process, which is less sensitive to other load on the machine), mean contacts per
+particle, rebuilds per 1000 steps and peak RSS.
 
     python benchmarks/bench_engine.py                # full table (~15 min on 2 cores)
     python benchmarks/bench_engine.py --n 10000 --repeats 3
