@@ -28,8 +28,8 @@ import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import (add_settle_arguments, check_settle_arguments, random_pack_in_box,  # noqa: E402
-                    settled_simulation, settling_pack)
+from scenes import (add_settle_arguments, bed_stem, check_settle_arguments,  # noqa: E402
+                    random_pack_in_box, settled_simulation, settling_pack)
 
 from tpmsflow.dem import Material, Simulation  # noqa: E402
 
@@ -48,7 +48,7 @@ def bench_case(n, kc, threads, args):
     rss0 = peak_rss_mb()
     try:
         sim = settled_simulation(state, lo, hi, kc, args.settle, args.settled, args.settle_max,
-                                 args.cache / f"settled_{n}_0", threads=max(threads))
+                                 args.cache / bed_stem(n), threads=max(threads))
     except RuntimeError as exc:
         sys.exit(f"bench_engine.py: {exc}")
     steps, repeats = args.steps, args.repeats

@@ -262,6 +262,12 @@ def check_settle_arguments(ap, args):
                  "--settle")
 
 
+def bed_stem(n, tiles=1):
+    """The start of the checkpoint names of the settled beds of :func:`random_pack_in_box`
+    (``n``, ``tiles``; :func:`settled_simulation` adds the settling options)."""
+    return f"settled_{n}_0" if tiles == 1 else f"settled_{n}_0_tiles{tiles}x{tiles}"
+
+
 def settled_bed(n, kc, args, threads=1, prog="benchmark", tiles=1):
     """(initial state, box lo, hi, settled ``Simulation``) of the bed of
     :func:`random_pack_in_box` with ~n particles per cube and ``tiles`` x ``tiles`` cubes,
@@ -271,10 +277,9 @@ def settled_bed(n, kc, args, threads=1, prog="benchmark", tiles=1):
     import sys
 
     st, lo, hi = random_pack_in_box(n, tiles=tiles)
-    stem = f"settled_{n}_0" if tiles == 1 else f"settled_{n}_0_tiles{tiles}x{tiles}"
     try:
         sim = settled_simulation(st, lo, hi, kc, args.settle, args.settled, args.settle_max,
-                                 args.cache / stem, threads=threads)
+                                 args.cache / bed_stem(n, tiles), threads=threads)
     except RuntimeError as exc:
         sys.exit(f"{prog}: {exc}")
     return st, lo, hi, sim
