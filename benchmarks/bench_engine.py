@@ -3,7 +3,7 @@ spheres settling under gravity in an open box of frozen spheres.
 
 SPEC material, dt = 1 us, N in {10k, 50k, 200k}, k_c in {0, 35} kJ/m3, 1 and 2 threads.
 Each case is first settled (at least ``--settle`` steps, then until the median speed is at most
-``--settled``, not timed; kept in ``--cache`` for later runs: ``scenes.settled_simulation``;
+``--settled``, not timed; kept in ``--cache`` for later runs: ``scenes.settled_bed``;
 compile time excluded), then timed over ``--steps`` steps, ``--repeats`` times, alternating
 thread counts. Prints the median particle-steps per second (wall clock; and per CPU-second of
 the process, which is less sensitive to other load on the machine), mean contacts per
@@ -28,8 +28,8 @@ import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import (add_settle_arguments, bed_stem, check_settle_arguments,  # noqa: E402
-                    random_pack_in_box, settled_simulation, settling_pack)
+from scenes import (add_settle_arguments, check_settle_arguments,  # noqa: E402
+                    random_pack_in_box, settled_bed, settling_pack)
 
 from tpmsflow.dem import Material, Simulation  # noqa: E402
 
@@ -46,11 +46,8 @@ def engine_bytes(sim) -> int:
 def bench_case(n, kc, threads, args):
     state, lo, hi = random_pack_in_box(n)
     rss0 = peak_rss_mb()
-    try:
-        sim = settled_simulation(state, lo, hi, kc, args.settle, args.settled, args.settle_max,
-                                 args.cache / bed_stem(n), threads=max(threads))
-    except RuntimeError as exc:
-        sys.exit(f"bench_engine.py: {exc}")
+    sim = settled_bed(n, kc, args, threads=max(threads), prog="bench_engine.py",
+                      bed=(state, lo, hi))[3]
     steps, repeats = args.steps, args.repeats
     rates = {t: [] for t in threads}
     cpu_rates = {t: [] for t in threads}

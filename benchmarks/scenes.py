@@ -268,15 +268,15 @@ def bed_stem(n, tiles=1):
     return f"settled_{n}_0" if tiles == 1 else f"settled_{n}_0_tiles{tiles}x{tiles}"
 
 
-def settled_bed(n, kc, args, threads=1, prog="benchmark", tiles=1):
+def settled_bed(n, kc, args, threads=1, prog="benchmark", tiles=1, bed=None):
     """(initial state, box lo, hi, settled ``Simulation``) of the bed of
-    :func:`random_pack_in_box` with ~n particles per cube and ``tiles`` x ``tiles`` cubes,
-    settled as the options of :func:`add_settle_arguments` in ``args`` say
-    (:func:`settled_simulation`); a bed that does not settle within ``--settle-max`` stops the
-    script with the message."""
+    :func:`random_pack_in_box` with ~n particles per cube and ``tiles`` x ``tiles`` cubes
+    (``bed``: that function's (state, lo, hi), if the caller built it already), settled as the
+    options of :func:`add_settle_arguments` in ``args`` say (:func:`settled_simulation`); a bed
+    that does not settle within ``--settle-max`` stops the script with the message."""
     import sys
 
-    st, lo, hi = random_pack_in_box(n, tiles=tiles)
+    st, lo, hi = random_pack_in_box(n, tiles=tiles) if bed is None else bed
     try:
         sim = settled_simulation(st, lo, hi, kc, args.settle, args.settled, args.settle_max,
                                  args.cache / bed_stem(n, tiles), threads=threads)

@@ -235,8 +235,9 @@ def parts(beds, repeats, steps, quiet):
             for dst, src in zip(kept, saved):
                 dst[...] = src
             row["steps"].append(_measure(sim, spent, steps)[0])
-            print(f"round {r}: {_name(sim)}: " + ", ".join(f"{k} {v[-1]:.1f}" for k, v in row.items())
-                  + " ns per particle", flush=True)
+            print(f"round {r}: {_name(sim)}: "
+                  + ", ".join(f"{k} {v[-1]:.1f}" for k, v in row.items()) + " ns per particle",
+                  flush=True)
 
     def summary(rounds):
         first = next(iter(out.values()))

@@ -15,16 +15,11 @@ from scenes import random_pack_in_box  # noqa: E402
 from tpmsflow.dem import FREE, FROZEN  # noqa: E402
 
 
-def _max_overlap(a, b, d):
-    """Largest overlap (d - distance) / d of a pair of spheres of diameter d, a against b."""
-    pairs = cKDTree(b).query_ball_point(a, r=d)
-    worst = 0.0
-    for i, js in enumerate(pairs):
-        for j in js:
-            dist = np.linalg.norm(a[i] - b[j])
-            if dist > 0:
-                worst = max(worst, (d - dist) / d)
-    return worst
+def _max_overlap(x, d):
+    """Largest overlap (d - distance) / d of the spheres of diameter d centred at x (0: none)."""
+    pairs = cKDTree(x).query_pairs(d, output_type="ndarray")
+    dist = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
+    return float(max(0.0, ((d - dist) / d).max(initial=0.0)))
 
 
 def test_tiled_bed_meets_without_overlaps(tmp_path):
@@ -39,9 +34,8 @@ def test_tiled_bed_meets_without_overlaps(tmp_path):
     assert lo4[2] == lo1[2] and hi4[2] == hi1[2]
     assert np.allclose(hi4[:2] - lo4[:2], 2 * (hi1[:2] - lo1[:2]) - 6 * d)
     # across the seams as inside one cube: overlaps only at the packing's tolerance (2e-3 d)
-    inner = _max_overlap(free1, free1, d)
-    assert inner < 2.5e-3
-    assert _max_overlap(free4, free4, d) < 2.5e-3
+    assert _max_overlap(free1, d) < 2.5e-3
+    assert _max_overlap(free4, d) < 2.5e-3
     # the seams are closed: a free sphere next to a seam has its neighbours across it
     nb1 = np.array([len(p) - 1 for p in cKDTree(free1).query_ball_point(free1, r=1.1 * d)])
     nb4 = np.array([len(p) - 1 for p in cKDTree(free4).query_ball_point(free4, r=1.1 * d)])
