@@ -262,6 +262,28 @@ def check_settle_arguments(ap, args):
                  "--settle")
 
 
+def two_counts(text, sep, form, names, second=None):
+    """Two integers >= 1 written ``A<sep>B`` (just ``A``: B = ``second``, where not None), for
+    ``argparse``; ``form`` and ``names`` word the errors."""
+    import argparse
+
+    parts = (text, str(second)) if second is not None and sep not in text else text.split(sep)
+    try:
+        a, b = (int(x) for x in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected {form}") from None
+    if a < 1 or b < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: {names} must be >= 1")
+    return a, b
+
+
+def bed_argument(text):
+    """A bed of the command line: ``N`` (the cube bed of ~N particles) or ``NxK`` (K x K of
+    those cubes side by side: ~K^2 N particles, the depth of the N bed;
+    :func:`random_pack_in_box`). Returns (N, K)."""
+    return two_counts(text, "x", "N or NxK (e.g. 10000 or 10000x10)", "N and K", second=1)
+
+
 def bed_stem(n, tiles=1):
     """The start of the checkpoint names of the settled beds of :func:`random_pack_in_box`
     (``n``, ``tiles``; :func:`settled_simulation` adds the settling options)."""

@@ -66,8 +66,8 @@ import numpy as np
 from numba import njit
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import (add_settle_arguments, check_settle_arguments, settled_bed,  # noqa: E402
-                    time_rebuilds)
+from scenes import (add_settle_arguments, bed_argument, check_settle_arguments,  # noqa: E402
+                    settled_bed, time_rebuilds, two_counts)
 
 from tpmsflow.dem import Simulation, neighbors  # noqa: E402
 from tpmsflow.dem.state import State  # noqa: E402
@@ -306,35 +306,15 @@ def blocks(sim, st, lo, hi, material, pairs, repeats, steps):
               f"slabs {pairs[0][1]}: {rel[0]:.3f}, {rel[1]:.3f}", flush=True)
 
 
-def _two_counts(text, sep, form, names, second=None):
-    """Two integers >= 1 written ``A<sep>B`` (just ``A``: B = ``second``, where not None);
-    ``form`` and ``names`` word the errors."""
-    parts = (text, str(second)) if second is not None and sep not in text else text.split(sep)
-    try:
-        a, b = (int(x) for x in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected {form}") from None
-    if a < 1 or b < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: {names} must be >= 1")
-    return a, b
-
-
-def _bed(text):
-    """A bed of the command line: ``N`` (the cube bed of ~N particles) or ``NxK`` (K x K of
-    those cubes side by side: ~K^2 N particles, the depth of the N bed;
-    ``scenes.random_pack_in_box``). Returns (N, K)."""
-    return _two_counts(text, "x", "N or NxK (e.g. 10000 or 10000x10)", "N and K", second=1)
-
-
 def _pair(text):
     """``BC,SL`` of ``--blocks``: two integers >= 1."""
-    return _two_counts(text, ",", "BLOCK_CELLS,SLAB_LAYERS, e.g. 1024,4",
-                       "block cells and slab layers")
+    return two_counts(text, ",", "BLOCK_CELLS,SLAB_LAYERS, e.g. 1024,4",
+                      "block cells and slab layers")
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("n", type=_bed, nargs="+", metavar="N[xK]",
+    ap.add_argument("n", type=bed_argument, nargs="+", metavar="N[xK]",
                     help="beds: N, the cube bed of ~N particles, or NxK, K x K such cubes side "
                          "by side (~K^2 N particles at the depth of the N bed)")
     add_settle_arguments(ap)

@@ -29,6 +29,7 @@ over 101 rounds in a quiet stretch and 1.59-1.60x in shared ones; see benchmarks
 
     python benchmarks/thread_scaling.py                       # dense settled 10k SJKR bed
     python benchmarks/thread_scaling.py --n 50000 --kc 0 --rounds 15
+    python benchmarks/thread_scaling.py --n 10000x10 --rounds 7  # 10 x 10 cubes of 10k
     python benchmarks/thread_scaling.py --split --rounds 9     # the force kernel's split
 
 ``--split``: whether the force kernel's split of the work between the two threads is what
@@ -51,11 +52,12 @@ import numpy as np
 from numba import njit, prange
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import add_settle_arguments, check_settle_arguments, settled_bed  # noqa: E402
+from scenes import (add_settle_arguments, bed_argument, check_settle_arguments,  # noqa: E402
+                    settled_bed)
 
 import tpmsflow.dem  # noqa: E402,F401  (puts the OpenMP layer first)
 from tpmsflow.dem.integrate import _unit_forces, scratch  # noqa: E402
-from tpmsflow.dem.neighbors import unit_group  # noqa: E402
+from tpmsflow.dem.neighbors import unit_group, units_balance  # noqa: E402
 
 _NO_REC = np.zeros((0, 3))
 
@@ -171,9 +173,19 @@ def split(sim, rounds):
           f"fastest blocks {min(one_t) / min(two_t):.2f}x", flush=True)
 
 
+def _units_line(sim):
+    """The force kernel's units at the last rebuild and how evenly the engine's dealing rule
+    shares their work between 2 threads (``neighbors.units_balance``: 1 = equally busy)."""
+    cost = np.concatenate(([0], np.cumsum(sim.uwork))).astype(np.int64)
+    eff = units_balance(np.arange(cost.size, dtype=np.int64), cost, 2)
+    return f"{sim.uwork.size} force units, their work shared between 2 threads to {eff:.3f}"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--n", type=int, default=10000, help="free particles of the bed")
+    ap.add_argument("--n", type=bed_argument, default=(10000, 1), metavar="N[xK]",
+                    help="the bed: N, the cube bed of ~N free particles, or NxK, K x K such "
+                         "cubes side by side (~K^2 N particles at the depth of the N bed)")
     ap.add_argument("--kc", type=float, default=35e3, help="cohesion k_c [J m-3]")
     # the bed is settled to rest (a 50k k_c = 0 bed timed after 1000 steps ran 1.4-1.8x faster
     # in its first two rounds than later: it was still compacting)
@@ -186,7 +198,7 @@ def main(argv=None):
                     help="time the force kernel's two thread groups alone and each phase on 1 "
                          "and 2 threads (is the split the limit?)")
     args = ap.parse_args(argv)
-    for name in ("n", "steps", "rounds"):
+    for name in ("steps", "rounds"):
         if getattr(args, name) < 1:
             ap.error(f"--{name} = {getattr(args, name)}: must be >= 1")
     if not 1.0 <= args.cores_threshold <= 2.0:
@@ -196,7 +208,8 @@ def main(argv=None):
         ap.error(f"Numba has {numba.config.NUMBA_NUM_THREADS} thread(s); this needs 2")
 
     probe(1000, 1000)  # compile the probes
-    sim = settled_bed(args.n, args.kc, args, threads=2, prog="thread_scaling.py")[3]
+    sim = settled_bed(args.n[0], args.kc, args, threads=2, prog="thread_scaling.py",
+                      tiles=args.n[1])[3]
     for nth in (1, 2):  # first calls on each thread count outside the timing
         sim.n_threads = nth
         sim.run(5)
@@ -204,7 +217,8 @@ def main(argv=None):
         split(sim, args.rounds)
         return
     print(f"# {sim.n_free} free particles, k_c = {args.kc:g} J m-3, {args.steps} steps per "
-          f"block, numba threading layer {numba.threading_layer()}", flush=True)
+          f"block, numba threading layer {numba.threading_layer()}; {_units_line(sim)}",
+          flush=True)
     rows = []
     for r in range(args.rounds):
         before = probe()

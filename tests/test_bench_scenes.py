@@ -2,6 +2,7 @@
 copies of a periodic packing side by side must meet without overlaps beyond the packing's own,
 inside walls that no free sphere touches."""
 
+import argparse
 import pathlib
 import sys
 
@@ -10,7 +11,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
-from scenes import random_pack_in_box  # noqa: E402
+from scenes import bed_argument, random_pack_in_box, two_counts  # noqa: E402
 
 from tpmsflow.dem import FREE, FROZEN  # noqa: E402
 
@@ -48,3 +49,17 @@ def test_tiled_bed_meets_without_overlaps(tmp_path):
 def test_tiles_below_one_are_refused(tmp_path):
     with pytest.raises(ValueError, match="tiles = 0"):
         random_pack_in_box(2000, cache=tmp_path, tiles=0)
+
+
+def test_bed_and_pair_arguments():
+    """The scripts' ``N[xK]`` beds (step_cost.py, thread_scaling.py) and ``A,B`` pairs: counts
+    >= 1, anything else refused with the text named."""
+    assert bed_argument("10000") == (10000, 1)
+    assert bed_argument("10000x10") == (10000, 10)
+    assert two_counts("1024,4", ",", "BC,SL", "counts") == (1024, 4)
+    for bad, word in (("10000x0", "must be >= 1"), ("0", "must be >= 1"),
+                      ("10kx2", "expected"), ("10x2x3", "expected")):
+        with pytest.raises(argparse.ArgumentTypeError, match=f"'{bad}'.*{word}"):
+            bed_argument(bad)
+    with pytest.raises(argparse.ArgumentTypeError, match="expected"):
+        two_counts("1024", ",", "BC,SL", "counts")  # no default second count: both needed
