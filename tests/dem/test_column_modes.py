@@ -19,6 +19,8 @@ from conftest import BIG, D, R, mass, ystar
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state
 from tpmsflow.dem.contact import damping_beta
 
+pytestmark = pytest.mark.nojit_ok  # ~6 s as plain Python
+
 G = 9.81  # [m s-2]
 
 
