@@ -18,6 +18,7 @@ the beds were timed after 1000 steps, while both were still falling and compacti
     python benchmarks/step_cost.py 10000 1000000 --parts --repeats 7
     python benchmarks/step_cost.py 10000 10000x10 --interleave --repeats 9   # 10^6, 10^4's depth
     python benchmarks/step_cost.py 1000000 --blocks 1024,4 512,4 2048,4 --repeats 5
+    python benchmarks/step_cost.py 10000 1000000 --springs --repeats 11
 
 With ``--interleave`` the summary also gives each case's ratio to the first case round by
 round (each round's blocks follow one another within minutes), the median of those and their
@@ -52,6 +53,14 @@ start from zero in each, the same for all) and run 200 steps; the pairs then alt
 ``--repeats`` rounds: the force kernel alone (the engine's units) and a block of ``--steps``
 whole steps. Grids with at most ``neighbors.LAYER_CELLS`` cells per layer are not blocked
 (the 10^4 bed): give a bed large enough.
+
+``--springs``: what the springs' bytes cost the force kernel. The force kernel alone (the
+engine's units) on each bed, its free-free springs held four ways in turn: float64 (n, 3), the
+engine's 24 B per entry; float32 (n, 3), 12 B; float64 (n, 6), 48 B (the first 3 columns
+used); float32 (n, 6), 24 B (the float32 conversions at the engine's stride). The kernel is
+generic in the springs' dtype and row stride; the engine itself keeps float64 (n, 3). The beds
+and the layouts alternate over ``--repeats`` rounds; the summary gives each layout's median and
+its ratio to the engine's layout round by round.
 """
 
 from __future__ import annotations
@@ -260,6 +269,54 @@ def parts(beds, repeats, steps, quiet):
     probed_rounds(repeats, one_round, summary, quiet)
 
 
+#: the springs' layouts of ``--springs``: name -> (dtype, columns)
+SPRING_LAYOUTS = {"float64 x 3 (24 B, the engine's)": (np.float64, 3),
+                  "float32 x 3 (12 B)": (np.float32, 3),
+                  "float64 x 6 (48 B)": (np.float64, 6),
+                  "float32 x 6 (24 B)": (np.float32, 6)}
+
+
+def spring_layout(hist, dtype, cols):
+    """A copy of the springs ``hist`` (k, 3) as ``dtype`` with ``cols`` >= 3 columns, the first
+    three holding the springs (rounded to ``dtype``) and the rest zero."""
+    if cols < hist.shape[1]:
+        raise ValueError(f"a spring layout needs >= {hist.shape[1]} columns, got {cols}")
+    out = np.zeros((hist.shape[0], cols), dtype)
+    out[:, :hist.shape[1]] = hist
+    return out
+
+
+def springs(beds, repeats):
+    """``--springs``: ns per particle of the force kernel alone on each bed with its free-free
+    springs in each of :data:`SPRING_LAYOUTS`, beds and layouts alternating over ``repeats``
+    rounds (see the module's text)."""
+    out = {}
+    for r in range(repeats):
+        for sim, _ in beds:
+            n = sim.n_free
+            cnt = max(3, int(3e6 // n))
+            engine = sim.histf
+            line = []
+            try:
+                for name, (dtype, cols) in SPRING_LAYOUTS.items():
+                    sim.histf = spring_layout(engine, dtype, cols)
+                    each = _timed_forces(sim, sim.units, sim.uwork, cnt) / n * 1e9
+                    out.setdefault(_name(sim), {}).setdefault(name, []).append(each)
+                    line.append(f"{name} {each:.1f}")
+            finally:
+                sim.histf = engine
+            print(f"round {r}: {_name(sim)}: force kernel " + ", ".join(line)
+                  + " ns per particle", flush=True)
+    for bed, row in out.items():
+        ref = np.array(next(iter(row.values())))
+        print(f"  {bed}:", flush=True)
+        for name, v in row.items():
+            v = np.array(v)
+            print(f"    {name}: median {np.median(v):.1f} ns per particle (best {v.min():.1f}); "
+                  f"round by round {np.median(v / ref):.3f} x the engine's layout "
+                  f"({(v / ref).min():.3f}-{(v / ref).max():.3f})", flush=True)
+
+
 def blocks(sim, st, lo, hi, material, pairs, repeats, steps):
     """``--blocks``: the settled ``sim`` (from state ``st`` in the box [lo, hi]) re-created with
     each (block cells, slab layers) of ``pairs``; force kernel alone and whole steps, ns per
@@ -334,6 +391,9 @@ def main(argv=None):
     ap.add_argument("--blocks", type=_pair, nargs="+", metavar="BC,SL",
                     help="re-create one settled bed of N with each blocked cell order (block "
                          "cells, slab layers; the first is the reference) and time them in turn")
+    ap.add_argument("--springs", action="store_true",
+                    help="the force kernel alone on each bed with its springs as float64 / "
+                         "float32 x 3 / 6 columns (12-48 B per entry), alternating")
     ap.add_argument("--quiet", type=float, default=0.9,
                     help="--interleave, --parts: a round counts as quiet when its lower "
                          "bandwidth probe reached this fraction of the run's best probe (0-1]")
@@ -378,6 +438,9 @@ def main(argv=None):
             if not 1 <= m <= sim.n_free:
                 ap.error(f"--ranges {m}: a range holds 1 .. {sim.n_free} particles (the bed)")
         ranges(sim, args.ranges, args.repeats, args.reps)
+        return
+    if args.springs:
+        springs([timed_bed(n) for n in dict.fromkeys(args.n)], args.repeats)
         return
     if args.parts:
         parts([timed_bed(n) for n in dict.fromkeys(args.n)], args.repeats, args.steps,
