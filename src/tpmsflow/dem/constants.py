@@ -46,9 +46,9 @@ STATUS_STEP_GUARD = 2
 #: gathered into a scratch block, their contact law evaluated as SIMD code, and the results
 #: added to the particles (see integrate._list_forces). Measured on the flowing L = 40 d cell
 #: (force kernel alone, 1 thread): 32 -> 63.4, 64 -> 60.4, 128 -> 63.4, 256 -> 68.8 ns per
-#: particle (the scratch of 64 contacts stays in L1). Numba's on-disk cache of the kernels does
-#: not see an edit here: touch integrate.py after changing it (compute_forces refuses scratch
-#: of another size than the compiled one rather than write past it)
+#: particle (the scratch of 64 contacts stays in L1). Compiled into the kernels: after an edit
+#: here run `python -m tpmsflow.kernel_sources --write` (tpmsflow.dem._sources; compute_forces
+#: also refuses scratch of another size than the compiled one rather than write past it)
 BATCH = 64
 
 #: the force kernel prefetches the state (x, v, w) and the sums (f, t) of the partner this many
@@ -60,5 +60,5 @@ BATCH = 64
 #: Whole steps (step_cost.py --interleave, alternating with the engine before): 10^6 bed
 #: 158.6 -> 142.6 ns per particle-step, 2 x 10^5 155.1 -> 134.3, 10^4 unchanged (116 ns);
 #: 10^6 / 10^4 1.36-1.46x -> 1.23-1.29x, 2 x 10^5 / 10^4 1.33x -> 1.16-1.17x.
-#: Numba's on-disk cache does not see an edit here: touch integrate.py after changing it
+#: Compiled into the kernels: after an edit here run `python -m tpmsflow.kernel_sources --write`
 PREFETCH_AHEAD = 8

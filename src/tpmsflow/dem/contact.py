@@ -15,6 +15,13 @@ import numpy as np
 from numba import njit
 
 from .constants import FLOAT
+from ._sources import cache_ok
+
+#: the sibling sources this module's kernel compiles in, and their digest: see
+#: :mod:`tpmsflow.dem._sources` (``python -m tpmsflow.kernel_sources --write`` records it)
+SOURCES = ("constants.py",)
+SOURCES_DIGEST = "f928ba30383a029f"
+CACHE = cache_ok(__name__, SOURCES, SOURCES_DIGEST)
 
 #: layout of a pair-coefficient row (see :func:`pair_coefficients`)
 P_YSTAR, P_GSTAR, P_BETA, P_MU, P_KC, P_GN, P_GT = range(7)
@@ -83,10 +90,10 @@ def pair_coefficients(mi: Material, mj: Material) -> np.ndarray:
     return row
 
 
-# Numba's on-disk cache of the kernels in integrate.py, which inline this function, is keyed on
-# integrate.py alone: after editing pair_force, touch integrate.py (or delete __pycache__),
-# or stale compiled kernels run.
-@njit(inline="always", cache=True)
+# The kernels of integrate.py inline this function; Numba's on-disk cache keys them on
+# integrate.py alone, which records a digest of this file (see tpmsflow.dem._sources): after
+# editing it, run `python -m tpmsflow.kernel_sources --write` (a test fails until then).
+@njit(inline="always", cache=CACHE)
 def pair_force(dx, dy, dz, ri, rj, ms, vrx, vry, vrz, wix, wiy, wiz, wjx, wjy, wjz,
                hx, hy, hz, ystar, gstar, cn, ct, mu, kc, dt):
     """Force and torque on particle i from a contact with j, and the updated spring.

@@ -24,10 +24,19 @@ from .constants import (BATCH, N_CHUNKS, NO_EXIT, PREFETCH_AHEAD, STATUS_DONE,
                         STATUS_REBUILD, STATUS_STEP_GUARD)
 from .contact import P_GN, P_GSTAR, P_GT, P_KC, P_MU, P_YSTAR, pair_force
 from .neighbors import _near, unit_group
+from ._sources import cache_ok
 from .prefetch import prefetch, prefetch_w
 
+#: the sibling sources these kernels compile in (their globals and the functions they inline or
+#: call) and the digest of their contents: see :mod:`tpmsflow.dem._sources`. Numba's on-disk
+#: cache is keyed on this file alone, so this line is what tells it that one of those changed
+#: (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
+SOURCES = ("constants.py", "contact.py", "neighbors.py", "prefetch.py")
+SOURCES_DIGEST = "9d6cf12f15b6875f"
+CACHE = cache_ok(__name__, SOURCES, SOURCES_DIGEST)
 
-@njit(cache=True)
+
+@njit(cache=CACHE)
 def first_nonfinite_row(a):
     """Index of the first row of the 2-D array a holding a NaN or inf; -1 if none (one pass,
     no temporaries: the rebuild's NaN/inf guard took 0.46 ms with numpy, 0.06 ms so, for
@@ -50,7 +59,7 @@ def _start_sum(i, mass, f, t, gx, gy, gz):
     t[i, 2] = 0.0
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=CACHE)
 def _init_forces(n, mass, f, t, ovl, gx, gy, gz, track):
     for i in prange(n):
         _start_sum(i, mass, f, t, gx, gy, gz)
@@ -72,7 +81,7 @@ _I, _J, _K, _E = 0, 1, 2, 3
 N_SCRATCH_INT = 4
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=CACHE, error_model="numpy", fastmath={"contract"})
 def _batch_law(s, cnt, ystar, gstar, cn, ct, mu, kc, dt, frozen):
     """The contact law of the first ``cnt`` contacts of a scratch block ``s``.
 
@@ -309,7 +318,7 @@ def _list_forces(k0, k1, rows, nb, hist, touch, rec, x, v, w, rad, mass, xs, vs,
                 _record(rec, k, s, c)
 
 
-@njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
+@njit(parallel=True, cache=CACHE, error_model="numpy", fastmath={"contract"})
 def _unit_forces(phase, units, uwork, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf,
                  rowf, histf, touchf, offw, nbw, roww, histw, touchw, pff, pfw, dt, record, track,
                  recf, recw, scr, sci, quiet, nsleep, wake2):
@@ -361,7 +370,7 @@ def _unit_forces(phase, units, uwork, x, v, w, rad, mass, f, t, ovl, xw, radw, o
                          track, True, quiet, nsleep, wake2)
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
                    xw, radw,
                    offf, nbf, rowf, histf, touchf, offw, nbw, roww, histw, touchw, units, uwork,
@@ -465,7 +474,7 @@ def _sleep_or_wake(i, v, w, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, f2, g2
             hr[i] = 0.0
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@njit(parallel=True, cache=CACHE, error_model="numpy")
 def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
                       exit_step, exit_face, chunk_max, kick_first=False, init=False,
                       gx=0.0, gy=0.0, gz=0.0):
@@ -539,7 +548,7 @@ def initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
         chunk_max[c, 1] = smax
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@njit(parallel=True, cache=CACHE, error_model="numpy")
 def sleep_pass(n, v, w, f, t, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, init, gx, gy, gz):
     """Sleeping particles' bookkeeping after a drift made with ``init`` False (a pass of its
     own, run only when sleeping is on: the same test inside :func:`initial_integrate`, behind a
@@ -567,7 +576,7 @@ def sleep_pass(n, v, w, f, t, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, init
             _start_sum(i, mass, f, t, gx, gy, gz)
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
+@njit(parallel=True, cache=CACHE, error_model="numpy")
 def final_integrate(n, v, w, f, t, hm, hr):
     """Second half kick (``hm``, ``hr``: :func:`kick_factors`)."""
     for i0 in prange(n):
@@ -579,7 +588,7 @@ def final_integrate(n, v, w, f, t, hm, hr):
             w[i, a] += kr * t[i, a]
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi, exit_step,
             exit_face, chunk_max, xw, radw, offf, nbf, rowf, histf, touchf, offw, nbw, roww,
             histw, touchw, units, uwork, pff, pfw, gx, gy, gz, dt, rebuild_d2, guard_s2, recf,

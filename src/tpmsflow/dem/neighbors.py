@@ -25,7 +25,16 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from ._sources import cache_ok
 from .constants import FLOAT, INDEX, NBR
+
+#: the sibling sources these kernels compile in (their globals and the functions they inline or
+#: call) and the digest of their contents: see :mod:`tpmsflow.dem._sources`. Numba's on-disk
+#: cache is keyed on this file alone, so this line is what tells it that one of those changed
+#: (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
+SOURCES = ("constants.py",)
+SOURCES_DIGEST = "f928ba30383a029f"
+CACHE = cache_ok(__name__, SOURCES, SOURCES_DIGEST)
 
 
 #: the cell order is blocked where a z-layer of the grid has more cells than this, into blocks
@@ -113,7 +122,7 @@ class Grid:
         return cls(lo=lo, h=h, nc=nc)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=CACHE)
 def cell_of(x, lo, h, nc, rows, out):
     """Linear cell index of every row of x (clamped to the grid; ``rows``: the cell order,
     :func:`cell_rows`)."""
@@ -123,7 +132,7 @@ def cell_of(x, lo, h, nc, rows, out):
         out[i] = rows[iz * nc[1] + iy] + ix
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def counting_sort(cells, keep, ncell):
     """Stable counting sort of the kept particles by cell.
 
@@ -150,7 +159,7 @@ def counting_sort(cells, keep, ncell):
     return order, start
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=CACHE)
 def gather_rows(order, a, out):
     """``out[:] = a[order]`` for a 2-D array, in parallel (numpy's fancy indexing is serial; the
     rebuild permutes 11 state arrays: 10k falling lattice, rebuild 5.2 -> 4.9 ms on 1 thread,
@@ -160,7 +169,7 @@ def gather_rows(order, a, out):
             out[k, c] = a[order[k], c]
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=CACHE)
 def gather(order, a, out):
     """``out[:] = a[order]`` for a 1-D array, in parallel."""
     for k in prange(order.shape[0]):
@@ -203,15 +212,14 @@ def _cell_xyz(xi, lo, h, nc):
 @njit(inline="always")
 def _near(x, i, xs, j, cut):
     """|x_i - xs_j| < cut, compared squared (also the force kernel's contact test,
-    ``integrate._list_forces``: after editing it, touch integrate.py, whose on-disk cache
-    does not see this file)."""
+    ``integrate._list_forces``, compiled in there: see :mod:`tpmsflow.dem._sources`)."""
     dx = x[i, 0] - xs[j, 0]
     dy = x[i, 1] - xs[j, 1]
     dz = x[i, 2] - xs[j, 2]
     return dx * dx + dy * dy + dz * dz < cut * cut
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=CACHE)
 def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, rows, skin, same, fill, counts, offsets,
                    nb, capped, near):
     """Particles j of set s with |x_i - x_j| < r_i + r_j + skin, scanning the 27 cells around i
@@ -335,7 +343,7 @@ def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool, c
     return offsets, nb
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=CACHE)
 def compact_rows(capped, offsets, nb):
     """Rows of the (n, cap) scan buffer into the CSR array ``nb``."""
     n = offsets.shape[0] - 1
@@ -345,7 +353,7 @@ def compact_rows(capped, offsets, nb):
             nb[k0 + c] = capped[i, c]
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=CACHE)
 def _fill_entry_rows(offsets, rows):
     n = offsets.shape[0] - 1
     for i in prange(n):
@@ -362,7 +370,7 @@ def entry_rows(offsets):
     return rows
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def layer_units(start, slabs, n_units, cost):
     """Split the cell-sorted particles into at most ``n_units`` units of whole slabs of
     z-layers (one layer each in the z-major order, see :func:`cell_rows`).
@@ -407,12 +415,12 @@ BALANCE_TOL = 0.005
 def unit_group(ng, done, c, total):
     """The group (of ``ng``) that gets a unit of work ``c`` when the phase's units before it
     hold ``done`` of the phase's ``total``: the group in which the middle of its work falls
-    (the force kernel's rule, :func:`~tpmsflow.dem.integrate._unit_forces`, which calls this:
-    touch integrate.py after editing it)."""
+    (the force kernel's rule, :func:`~tpmsflow.dem.integrate._unit_forces`, which compiles this
+    in: see :mod:`tpmsflow.dem._sources`)."""
     return min((ng * (2 * done + c)) // (2 * total), ng - 1) if total > 0 else 0
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def units_balance(bounds, cost, g, load=None):
     """Efficiency of the force kernel's split of ``bounds`` among ``g`` threads, by the work
     measure ``cost`` (:func:`work_cost`): the phases' total work over g x the sum of the two
@@ -442,7 +450,7 @@ def units_balance(bounds, cost, g, load=None):
     return all_work / (g * worst) if worst > 0 else 1.0
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def row_reach(offf, nbf):
     """``reach[k]`` (n + 1,): one past the largest particle that a row < k pairs with in the
     half list (at least k): the rows of a unit ending at k write no particle at or beyond it."""
@@ -470,7 +478,7 @@ def _better(eff, best):
     return False
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def force_units(start, slabs, n_units, cost, offf, nbf):
     """The force kernel's units: the split of the sorted particles that balances the threads
     best (:func:`units_balance` for 2 threads, then 4, then 8: ``BALANCE_THREADS``) among
@@ -537,7 +545,7 @@ def work_before(k, offf, offw):
     return k + offf[k] + offw[k]
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def entry_cost(offf, offw):
     """``work_before`` of every k in 0..n, int64 (n + 1,): the running cost of particles and
     list entries alone (:func:`work_cost` without contacts)."""
@@ -556,7 +564,7 @@ def entry_cost(offf, offw):
 CONTACT_WORK = 3
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=CACHE)
 def _row_contacts(x, rad, xs, rads, off, nb, count):
     """``count[i]`` += the entries of row i whose pair overlaps now (the force kernel's test)."""
     n = off.shape[0] - 1
@@ -598,7 +606,7 @@ def unit_work(units, cost):
     return np.ascontiguousarray(np.diff(cost[units]), INDEX)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=CACHE)
 def _fill_touch(hb, out):
     for k in prange(out.shape[0]):
         out[k] = (hb[k, 0] | hb[k, 1] | hb[k, 2]) != 0
@@ -621,7 +629,7 @@ def touch_flags(hist):
     return out
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=CACHE)
 def remap_history(order, new_off, new_nb, old_off, old_nb, old_hist, half, new_hist):
     """Carry the tangential springs over a rebuild.
 

@@ -7,10 +7,19 @@ import math
 import numpy as np
 from numba import njit
 
+from ._sources import cache_ok
 from .constants import NO_EXIT
 
+#: the sibling sources these kernels compile in (their globals and the functions they inline or
+#: call) and the digest of their contents: see :mod:`tpmsflow.dem._sources`. Numba's on-disk
+#: cache is keyed on this file alone, so this line is what tells it that one of those changed
+#: (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
+SOURCES = ("constants.py",)
+SOURCES_DIGEST = "f928ba30383a029f"
+CACHE = cache_ok(__name__, SOURCES, SOURCES_DIGEST)
 
-@njit(cache=True)
+
+@njit(cache=CACHE)
 def kinetic_energy(n, v, w, rad, mass):
     """Translational + rotational kinetic energy [J] of the first n particles (serial sum: the
     result does not depend on the thread count)."""
@@ -22,7 +31,7 @@ def kinetic_energy(n, v, w, rad, mass):
     return e
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def count_inside(n, exit_step):
     c = 0
     for i in range(n):
@@ -31,7 +40,7 @@ def count_inside(n, exit_step):
     return c
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def hertz_potential(n, x, rad, xw, radw, offf, nbf, offw, nbw, ystar_ff, ystar_fw):
     """Elastic energy [J] stored in all Hertz contacts: sum of (8/15) E* sqrt(R*) delta^2.5 over
     the free-free half list (each pair once) and the free-frozen list."""

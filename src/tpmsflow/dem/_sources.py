@@ -1,0 +1,94 @@
+"""Numba's on-disk cache and the sibling sources that a kernel module compiles in.
+
+Numba keys a cached kernel on its own source file only: on that file's contents from Numba 0.68 on
+(numba/numba#10659), on its modification time and size before. The globals a kernel reads
+from another module are frozen into its machine code: ``constants.BATCH``, ``PREFETCH_AHEAD``,
+``NO_EXIT``, the dtypes. So are the functions it inlines or calls from another module:
+``contact.pair_force``, ``neighbors._near``. An edit there would leave the cached kernels
+running the old values and the old law. Touching the kernel's file does not help any more,
+since its contents stay the same. (Found on 2026-12-20: with ``constants.BATCH`` changed and
+``integrate.py`` touched, the cached force kernel still had the old batch size; its scratch
+check refused to run.)
+
+So each kernel module records a digest of the sibling sources it compiles in (``SOURCES``,
+``SOURCES_DIGEST``) and passes ``cache=CACHE`` to its kernels:
+
+- When a dependency changes, the recorded digest must change too, and with it the module's own
+  file, which is what Numba keys on. ``tests/dem/test_sources.py`` fails until it has.
+- A module whose recorded digest is stale compiles its kernels without the on-disk cache, with
+  a warning. Such kernels are correct, only compiled on every run.
+
+``python -m tpmsflow.kernel_sources`` prints each module's digest, and ``--write`` records them.
+It goes in dependency order, since a module's recorded line is part of the sources of the
+modules that compile it in.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import sys
+import warnings
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+#: the kernel modules and the sibling sources each compiles in, in dependency order (a
+#: module's own recorded digest is part of the sources of those after it)
+KERNEL_MODULES = {
+    "contact.py": ("constants.py",),
+    "neighbors.py": ("constants.py",),
+    "observe.py": ("constants.py",),
+    "integrate.py": ("constants.py", "contact.py", "neighbors.py", "prefetch.py"),
+}
+
+_LINE = re.compile(r'^SOURCES_DIGEST = "([0-9a-f]*)"$', re.M)
+
+
+def digest(names) -> str:
+    """sha256 (first 16 hex digits) of the named sibling files' contents, in that order."""
+    h = hashlib.sha256()
+    for name in names:
+        h.update(name.encode() + b"\0" + (HERE / name).read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+def cache_ok(module: str, names, recorded: str) -> bool:
+    """True when ``recorded`` is the digest of ``names``: the module's kernels may use Numba's
+    on-disk cache. Otherwise a ``RuntimeWarning`` that names the value to record, and False."""
+    actual = digest(names)
+    if actual == recorded:
+        return True
+    warnings.warn(f"{module}: its sources {', '.join(names)} changed since SOURCES_DIGEST was "
+                  f"recorded ({recorded!r}, now {actual!r}); its kernels are compiled without "
+                  "Numba's on-disk cache, so that no stale compiled code runs. Record it with "
+                  "`python -m tpmsflow.kernel_sources --write`.", RuntimeWarning, stacklevel=2)
+    return False
+
+
+def recorded(module_file: str) -> str:
+    """The ``SOURCES_DIGEST`` recorded in the kernel module ``module_file`` (a file name)."""
+    m = _LINE.search((HERE / module_file).read_text())
+    if m is None:
+        raise ValueError(f"{module_file} records no SOURCES_DIGEST line")
+    return m.group(1)
+
+
+def main(argv=None) -> int:
+    write = "--write" in (sys.argv[1:] if argv is None else argv)
+    stale = 0
+    for module, names in KERNEL_MODULES.items():
+        actual, now = digest(names), recorded(module)
+        state = "current" if actual == now else f"stale (recorded {now})"
+        if actual != now and write:
+            path = HERE / module
+            path.write_text(_LINE.sub(f'SOURCES_DIGEST = "{actual}"', path.read_text(), count=1))
+            state = f"written (was {now})"
+        elif actual != now:
+            stale += 1
+        print(f"{module}: SOURCES_DIGEST {actual} of {', '.join(names)}: {state}")
+    return 1 if stale else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
