@@ -45,11 +45,20 @@ STATUS_STEP_GUARD = 2
 #: list entries per batch of the force kernel: the entries are tested, the contacts among them
 #: gathered into a scratch block, their contact law evaluated as SIMD code, and the results
 #: added to the particles (see integrate._list_forces). Measured on the flowing L = 40 d cell
-#: (force kernel alone, 1 thread): 32 -> 63.4, 64 -> 60.4, 128 -> 63.4, 256 -> 68.8 ns per
-#: particle (the scratch of 64 contacts stays in L1). Compiled into the kernels: after an edit
-#: here run `python -m tpmsflow.kernel_sources --write` (tpmsflow.dem._sources; compute_forces
-#: also refuses scratch of another size than the compiled one rather than write past it)
-BATCH = 64
+#: (force kernel alone, 1 thread, Intel Xeon VM, the kernel of 2026-12-15): 32 -> 63.4,
+#: 64 -> 60.4, 128 -> 63.4, 256 -> 68.8 ns per particle. Measured again on the kernel with the
+#: partner prefetch (2026-12-20, AMD EPYC Zen 5 VM, L1d 48 KB; copies of the kernel with each
+#: BATCH in one process, 11-15 alternating rounds, each against the copy with 64, medians of
+#: the paired ratios): settled 10k bed 0.962-0.993 (128), 0.942-0.956 (192); settled 10^6 bed
+#: 0.951-0.977 (128), 0.933-0.951 (192); the L = 40 d cell flowing at t* = 0.5 0.934 (128),
+#: 0.925 (192); the falling 10k lattice 0.994 (128), 0.987 (192); 96 in between, 256 worse
+#: than 64 at 10k (1.048). 128: its scratch (33 + 4 rows of 8 B per contact, 38 KB when every
+#: entry of a batch is a contact) stays inside a 48 KB L1d, where 192's (57 KB) would not.
+#: The sums are the same bitwise for any BATCH (entries are added in entry order).
+#: Compiled into the kernels: after an edit here run `python -m tpmsflow.kernel_sources
+#: --write` (tpmsflow.dem._sources; compute_forces also refuses scratch of another size than
+#: the compiled one rather than write past it)
+BATCH = 128
 
 #: the force kernel prefetches the state (x, v, w) and the sums (f, t) of the partner this many
 #: free-free list entries ahead (integrate._list_forces; 0: none). Measured (force kernel

@@ -20,7 +20,7 @@ from ._sources import cache_ok
 #: the sibling sources this module's kernel compiles in, and their digest: see
 #: :mod:`tpmsflow.dem._sources` (``python -m tpmsflow.kernel_sources --write`` records it)
 SOURCES = ("constants.py",)
-SOURCES_DIGEST = "f928ba30383a029f"
+SOURCES_DIGEST = "40cd12dd1338da69"
 CACHE = cache_ok(__name__, SOURCES, SOURCES_DIGEST)
 
 #: layout of a pair-coefficient row (see :func:`pair_coefficients`)

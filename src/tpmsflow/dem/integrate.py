@@ -32,7 +32,7 @@ from .prefetch import prefetch, prefetch_w
 #: cache is keyed on this file alone, so this line is what tells it that one of those changed
 #: (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
 SOURCES = ("constants.py", "contact.py", "neighbors.py", "prefetch.py")
-SOURCES_DIGEST = "9d6cf12f15b6875f"
+SOURCES_DIGEST = "cd181da57a06d38d"
 CACHE = cache_ok(__name__, SOURCES, SOURCES_DIGEST)
 
 

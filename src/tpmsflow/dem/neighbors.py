@@ -33,7 +33,7 @@ from .constants import FLOAT, INDEX, NBR
 #: cache is keyed on this file alone, so this line is what tells it that one of those changed
 #: (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
 SOURCES = ("constants.py",)
-SOURCES_DIGEST = "f928ba30383a029f"
+SOURCES_DIGEST = "40cd12dd1338da69"
 CACHE = cache_ok(__name__, SOURCES, SOURCES_DIGEST)
 
 
