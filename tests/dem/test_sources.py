@@ -38,7 +38,7 @@ def test_every_recorded_digest_is_current():
 def test_every_cached_kernel_module_lists_what_it_compiles_in():
     """A module with cached kernels that imports a sibling must be in KERNEL_MODULES, list
     every sibling it imports, come after the kernel modules among them (their recorded line is
-    part of its sources), and pass that list and its CACHE flag to its kernels."""
+    part of its sources), and pass its CACHE flag to every kernel."""
     order = list(_sources.KERNEL_MODULES)
     for path in sorted(DEM.glob("*.py")):
         siblings, cached = _siblings_and_cached(path)
@@ -51,18 +51,19 @@ def test_every_cached_kernel_module_lists_what_it_compiles_in():
         for dep in listed & set(order):
             assert order.index(dep) < order.index(name), f"{dep} must come before {name}"
         module = importlib.import_module(f"tpmsflow.dem.{path.stem}")
-        assert tuple(module.SOURCES) == _sources.KERNEL_MODULES[name], name
         assert module.CACHE is True, name
         assert "cache=True" not in path.read_text(), f"{name}: a kernel bypasses CACHE"
 
 
 def test_a_stale_digest_turns_the_cache_off_with_a_warning():
-    names = _sources.KERNEL_MODULES["integrate.py"]
+    name = "tpmsflow.dem.integrate"
+    now = _sources.digest(_sources.KERNEL_MODULES["integrate.py"])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert _sources.cache_ok("m", names, _sources.digest(names)) is True
-    with pytest.warns(RuntimeWarning, match=r"m: its sources .*changed.*kernel_sources --write"):
-        assert _sources.cache_ok("m", names, "0" * 16) is False
+        assert _sources.cache_ok(name, now) is True
+    with pytest.warns(RuntimeWarning, match=rf"{name}: its sources constants.py, contact.py, "
+                      r"neighbors.py, prefetch.py changed.*kernel_sources --write"):
+        assert _sources.cache_ok(name, "0" * 16) is False
 
 
 def test_the_digest_follows_every_source_byte(tmp_path, monkeypatch):

@@ -10,8 +10,8 @@ since its contents stay the same. (Found on 2026-12-20: with ``constants.BATCH``
 ``integrate.py`` touched, the cached force kernel still had the old batch size; its scratch
 check refused to run.)
 
-So each kernel module records a digest of the sibling sources it compiles in (``SOURCES``,
-``SOURCES_DIGEST``) and passes ``cache=CACHE`` to its kernels:
+So each kernel module records the digest of the sibling sources it compiles in (listed in
+:data:`KERNEL_MODULES`) as ``SOURCES_DIGEST`` and passes ``cache=CACHE`` to its kernels:
 
 - When a dependency changes, the recorded digest must change too, and with it the module's own
   file, which is what Numba keys on. ``tests/dem/test_sources.py`` fails until it has.
@@ -53,9 +53,12 @@ def digest(names) -> str:
     return h.hexdigest()[:16]
 
 
-def cache_ok(module: str, names, recorded: str) -> bool:
-    """True when ``recorded`` is the digest of ``names``: the module's kernels may use Numba's
-    on-disk cache. Otherwise a ``RuntimeWarning`` that names the value to record, and False."""
+def cache_ok(module: str, recorded: str) -> bool:
+    """True when ``recorded`` is the digest of the sources that the kernel module ``module``
+    (its dotted name, e.g. ``tpmsflow.dem.integrate``) compiles in (:data:`KERNEL_MODULES`):
+    its kernels may use Numba's on-disk cache. Otherwise a ``RuntimeWarning`` that names the
+    value to record, and False."""
+    names = KERNEL_MODULES[module.rsplit(".", 1)[-1] + ".py"]
     actual = digest(names)
     if actual == recorded:
         return True

@@ -17,11 +17,11 @@ from numba import njit
 from .constants import FLOAT
 from ._sources import cache_ok
 
-#: the sibling sources this module's kernel compiles in, and their digest: see
-#: :mod:`tpmsflow.dem._sources` (``python -m tpmsflow.kernel_sources --write`` records it)
-SOURCES = ("constants.py",)
+#: the digest of the sibling sources this module's kernel compiles in (listed in
+#: ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`
+#: (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
 SOURCES_DIGEST = "40cd12dd1338da69"
-CACHE = cache_ok(__name__, SOURCES, SOURCES_DIGEST)
+CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 #: layout of a pair-coefficient row (see :func:`pair_coefficients`)
 P_YSTAR, P_GSTAR, P_BETA, P_MU, P_KC, P_GN, P_GT = range(7)

@@ -27,13 +27,12 @@ from .neighbors import _near, unit_group
 from ._sources import cache_ok
 from .prefetch import prefetch, prefetch_w
 
-#: the sibling sources these kernels compile in (their globals and the functions they inline or
-#: call) and the digest of their contents: see :mod:`tpmsflow.dem._sources`. Numba's on-disk
-#: cache is keyed on this file alone, so this line is what tells it that one of those changed
-#: (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES = ("constants.py", "contact.py", "neighbors.py", "prefetch.py")
-SOURCES_DIGEST = "cd181da57a06d38d"
-CACHE = cache_ok(__name__, SOURCES, SOURCES_DIGEST)
+#: the digest of the sibling sources these kernels compile in (their globals and the functions
+#: they inline or call; listed in ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`.
+#: Numba's on-disk cache is keyed on this file alone, so this line is what tells it that one of
+#: those changed (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
+SOURCES_DIGEST = "f29a70d617b00888"
+CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 
 @njit(cache=CACHE)

@@ -10,13 +10,12 @@ from numba import njit
 from ._sources import cache_ok
 from .constants import NO_EXIT
 
-#: the sibling sources these kernels compile in (their globals and the functions they inline or
-#: call) and the digest of their contents: see :mod:`tpmsflow.dem._sources`. Numba's on-disk
-#: cache is keyed on this file alone, so this line is what tells it that one of those changed
-#: (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES = ("constants.py",)
+#: the digest of the sibling sources these kernels compile in (their globals and the functions
+#: they inline or call; listed in ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`.
+#: Numba's on-disk cache is keyed on this file alone, so this line is what tells it that one of
+#: those changed (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
 SOURCES_DIGEST = "40cd12dd1338da69"
-CACHE = cache_ok(__name__, SOURCES, SOURCES_DIGEST)
+CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 
 @njit(cache=CACHE)
