@@ -66,6 +66,7 @@ its ratio to the engine's layout round by round.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
 from pathlib import Path
@@ -166,20 +167,32 @@ def _range_forces(sim, units, uwork=None):
                    _NO_REC, sim._scr, sim._sci, None, 0, 0.0, False)
 
 
+#: what a force evaluation writes: the sums, springs and contact flags
+FORCE_OUTPUTS = ("f", "t", "histf", "histw", "touchf", "touchw")
+
+
+@contextlib.contextmanager
+def restored(sim, names=FORCE_OUTPUTS):
+    """The arrays ``names`` of ``sim`` hold their values of now again on leaving (copied in
+    place, into the arrays ``sim`` holds then)."""
+    saved = {k: getattr(sim, k).copy() for k in names}
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            getattr(sim, k)[...] = v
+
+
 def _timed_forces(sim, units, uwork, count):
     """Seconds per call of the force kernel on ``units`` (:func:`_range_forces`): one call
     untimed (the data in the caches, if it fits), then ``count`` timed; the sums, springs and
     contact flags are restored afterwards, so that the state stays the bed's."""
-    kept = (sim.f, sim.t, sim.histf, sim.histw, sim.touchf, sim.touchw)
-    saved = [a.copy() for a in kept]
-    _range_forces(sim, units, uwork)
-    t0 = time.perf_counter()
-    for _ in range(count):
+    with restored(sim):
         _range_forces(sim, units, uwork)
-    each = (time.perf_counter() - t0) / count
-    for dst, src in zip(kept, saved):
-        dst[...] = src
-    return each
+        t0 = time.perf_counter()
+        for _ in range(count):
+            _range_forces(sim, units, uwork)
+        return (time.perf_counter() - t0) / count
 
 
 def ranges(sim, sizes, repeats, reps):
@@ -220,10 +233,6 @@ def parts(beds, repeats, steps, quiet):
         for sim, spent in beds:
             n = sim.n_free
             cnt = max(3, int(3e6 // n))
-            kept = (sim.x, sim.v, sim.w, sim.f, sim.t, sim.histf, sim.histw, sim.touchf,
-                    sim.touchw, sim.exit_step, sim.exit_face)
-            saved = [a.copy() for a in kept]
-
             def forces():  # the engine's units; the sums added to f, t (the drift pass resets)
                 _range_forces(sim, sim.units, sim.uwork)
 
@@ -235,14 +244,13 @@ def parts(beds, repeats, steps, quiet):
 
             row = out.setdefault(_name(sim), {"steps": [], "force kernel": [],
                                               "drift pass": []})
-            for name, fn in (("force kernel", forces), ("drift pass", drift)):
-                fn()
-                t0 = time.perf_counter()
-                for _ in range(cnt):
+            with restored(sim, ("x", "v", "w", "exit_step", "exit_face") + FORCE_OUTPUTS):
+                for name, fn in (("force kernel", forces), ("drift pass", drift)):
                     fn()
-                row[name].append((time.perf_counter() - t0) / cnt / n * 1e9)
-            for dst, src in zip(kept, saved):
-                dst[...] = src
+                    t0 = time.perf_counter()
+                    for _ in range(cnt):
+                        fn()
+                    row[name].append((time.perf_counter() - t0) / cnt / n * 1e9)
             row["steps"].append(_measure(sim, spent, steps)[0])
             print(f"round {r}: {_name(sim)}: "
                   + ", ".join(f"{k} {v[-1]:.1f}" for k, v in row.items()) + " ns per particle",

@@ -27,19 +27,16 @@ def bed():
 def _forces_with(sim, hist):
     """(f, t, springs after) of one force evaluation from the bed's state with free-free springs
     ``hist``; the bed's own arrays are left as they were."""
-    kept = {k: getattr(sim, k).copy() for k in ("f", "t", "histf", "histw", "touchf", "touchw")}
     engine = sim.histf
-    sim.histf = hist
-    try:
-        sim.f[...] = 0.0
-        sim.t[...] = 0.0
-        step_cost._range_forces(sim, sim.units, sim.uwork)
-        out = (sim.f.copy(), sim.t.copy(), np.array(hist[:, :3], np.float64))
-    finally:
-        sim.histf = engine
-        for k, v in kept.items():
-            getattr(sim, k)[...] = v
-    return out
+    with step_cost.restored(sim):
+        sim.histf = hist
+        try:
+            sim.f[...] = 0.0
+            sim.t[...] = 0.0
+            step_cost._range_forces(sim, sim.units, sim.uwork)
+            return sim.f.copy(), sim.t.copy(), np.array(hist[:, :3], np.float64)
+        finally:
+            sim.histf = engine
 
 
 def test_spring_layouts_compute_the_same_contacts(bed):

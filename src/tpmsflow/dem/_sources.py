@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import hashlib
 import re
-import sys
 import warnings
 from pathlib import Path
 
@@ -78,7 +77,14 @@ def recorded(module_file: str) -> str:
 
 
 def main(argv=None) -> int:
-    write = "--write" in (sys.argv[1:] if argv is None else argv)
+    """``python -m tpmsflow.kernel_sources [--write]``: each module's digest and state; exit
+    status 1 when one is stale and not written."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m tpmsflow.kernel_sources",
+                                 description="the DEM kernel modules' SOURCES_DIGEST records")
+    ap.add_argument("--write", action="store_true", help="record the current digests")
+    write = ap.parse_args(argv).write
     stale = 0
     for module, names in KERNEL_MODULES.items():
         actual, now = digest(names), recorded(module)
@@ -91,7 +97,3 @@ def main(argv=None) -> int:
             stale += 1
         print(f"{module}: SOURCES_DIGEST {actual} of {', '.join(names)}: {state}")
     return 1 if stale else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
