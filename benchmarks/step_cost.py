@@ -19,6 +19,7 @@ the beds were timed after 1000 steps, while both were still falling and compacti
     python benchmarks/step_cost.py 10000 10000x10 --interleave --repeats 9   # 10^6, 10^4's depth
     python benchmarks/step_cost.py 1000000 --blocks 1024,4 512,4 2048,4 --repeats 5
     python benchmarks/step_cost.py 10000 1000000 --springs --repeats 11
+    python benchmarks/step_cost.py 10000 1000000 --state --repeats 11
 
 With ``--interleave`` the summary also gives each case's ratio to the first case round by
 round (each round's blocks follow one another within minutes), the median of those and their
@@ -61,6 +62,17 @@ used); float32 (n, 6), 24 B (the float32 conversions at the engine's stride). Th
 generic in the springs' dtype and row stride; the engine itself keeps float64 (n, 3). The beds
 and the layouts alternate over ``--repeats`` rounds; the summary gives each layout's median and
 its ratio to the engine's layout round by round.
+
+``--state``: what the layout of the particles' state costs the force kernel. The force kernel
+alone (the engine's units) on each bed, the free particles' x, v, w (read) and f, t (written)
+held in turn as the engine's arrays (one array each, "structure of arrays"), as fresh copies
+of those (page-aligned, the same layout), and with a particle's vectors side by side in rows:
+x | v, w | f, t in rows of 32, 64 and 64 B (each row within one cache line), or x, v, w | f, t
+in rows of 96 and 48 B. Radius and mass stay arrays of their own. Every array keeps the
+engine's type, so the same compiled kernel runs on each layout (see :func:`state_layout`); a
+partner's vectors then lie in 3-4 cache lines instead of 5 arrays. The beds and the layouts
+alternate over ``--repeats`` rounds; the summary gives each layout's median and its ratio to
+the engine's arrays round by round.
 """
 
 from __future__ import annotations
@@ -294,6 +306,103 @@ def spring_layout(hist, dtype, cols):
     return out
 
 
+def _layout_summary(out, ref_name):
+    """Each bed's layouts (``out``: bed -> layout -> ns per particle of each round, the
+    reference layout first): median, best, and the median and range of the round-by-round
+    ratios to the reference (``ref_name``)."""
+    for bed, row in out.items():
+        ref = np.array(next(iter(row.values())))
+        print(f"  {bed}:", flush=True)
+        for name, v in row.items():
+            v = np.array(v)
+            print(f"    {name}: median {np.median(v):.1f} ns per particle (best {v.min():.1f}); "
+                  f"round by round {np.median(v / ref):.3f} x {ref_name} "
+                  f"({(v / ref).min():.3f}-{(v / ref).max():.3f})", flush=True)
+
+
+#: the state layouts of ``--state``: name -> None (the engine's arrays), "copies" (fresh
+#: copies of them), or the rows of each group of vectors: ((width, names), ...), each group one
+#: row of ``width`` float64 per particle holding its vectors side by side (radius and mass stay
+#: arrays of their own)
+STATE_LAYOUTS = {"the engine's arrays": None, "copies of them": "copies",
+                 "rows x | v w | f t (32 + 64 + 64 B)": ((4, ("x",)), (8, ("v", "w")),
+                                                         (8, ("f", "t"))),
+                 "rows x v w | f t (96 + 48 B)": ((12, ("x", "v", "w")), (6, ("f", "t")))}
+#: what ``--state`` lays out: the free particles' arrays the force kernel reads and writes
+STATE_NAMES = ("x", "v", "w", "radius", "mass", "f", "t")
+
+
+def _aligned(size, align=4096):
+    """``size`` float64 (zeros) whose first one starts at a multiple of ``align`` B."""
+    buf = np.zeros(size + align // 8, np.float64)
+    off = (-buf.ctypes.data % align) // 8
+    return buf[off:off + size]
+
+
+def state_layout(sim, kind):
+    """The arrays :data:`STATE_NAMES` of ``sim``, copied into the layout ``kind`` (a value of
+    :data:`STATE_LAYOUTS`): name -> array, holding the same values.
+
+    In the row layouts the vector k of a group of width W is the C-contiguous (n, W) array
+    that starts 3k float64 into the group's buffer: the kernel reads and writes its columns
+    0-2 only, so every array keeps the type of the engine's (float64, 2-D, C) and the same
+    compiled kernel runs on each layout; only where the data lie changes."""
+    a = {k: getattr(sim, k) for k in STATE_NAMES}
+    n = a["x"].shape[0]
+    if kind is None:
+        return a
+    out = {k: _aligned(v.size).reshape(v.shape) for k, v in a.items()}
+    if kind != "copies":
+        for width, names in kind:
+            if width < 3 * len(names):
+                raise ValueError(f"a row of {width} float64 cannot hold {len(names)} vectors")
+            buf = _aligned(n * width + width)  # the last vector's view ends 3k past n rows
+            for k, name in enumerate(names):
+                out[name] = np.ndarray((n, width), np.float64, buffer=buf, offset=24 * k)
+    for k, v in out.items():
+        if v.ndim == 2:
+            v[:, :3] = a[k]
+        else:
+            v[...] = a[k]
+    return out
+
+
+@contextlib.contextmanager
+def state_in(sim, arrays):
+    """``sim`` holds ``arrays`` (name -> array, :func:`state_layout`) in place of its own
+    state arrays while inside; its own ones again on leaving."""
+    own = {k: getattr(sim, k) for k in arrays}
+    try:
+        for k, v in arrays.items():
+            setattr(sim, k, v)
+        yield
+    finally:
+        for k, v in own.items():
+            setattr(sim, k, v)
+
+
+def state(beds, repeats):
+    """``--state``: ns per particle of the force kernel alone on each bed with its state in
+    each of :data:`STATE_LAYOUTS`, beds and layouts alternating over ``repeats`` rounds (see
+    the module's text)."""
+    layouts = [{name: state_layout(sim, kind) for name, kind in STATE_LAYOUTS.items()}
+               for sim, _ in beds]
+    out = {}
+    for r in range(repeats):
+        for (sim, _), lays in zip(beds, layouts):
+            n = sim.n_free
+            cnt = max(3, int(3e6 // n))
+            line = []
+            for name, arrays in lays.items():
+                with state_in(sim, arrays):
+                    each = _timed_forces(sim, sim.units, sim.uwork, cnt) / n * 1e9
+                out.setdefault(_name(sim), {}).setdefault(name, []).append(each)
+                line.append(f"{name} {each:.1f}")
+            print(f"round {r}: {_name(sim)}: force kernel " + ", ".join(line)
+                  + " ns per particle", flush=True)
+    _layout_summary(out, "the engine's arrays")
+
+
 def springs(beds, repeats):
     """``--springs``: ns per particle of the force kernel alone on each bed with its free-free
     springs in each of :data:`SPRING_LAYOUTS`, beds and layouts alternating over ``repeats``
@@ -315,14 +424,7 @@ def springs(beds, repeats):
                 sim.histf = engine
             print(f"round {r}: {_name(sim)}: force kernel " + ", ".join(line)
                   + " ns per particle", flush=True)
-    for bed, row in out.items():
-        ref = np.array(next(iter(row.values())))
-        print(f"  {bed}:", flush=True)
-        for name, v in row.items():
-            v = np.array(v)
-            print(f"    {name}: median {np.median(v):.1f} ns per particle (best {v.min():.1f}); "
-                  f"round by round {np.median(v / ref):.3f} x the engine's layout "
-                  f"({(v / ref).min():.3f}-{(v / ref).max():.3f})", flush=True)
+    _layout_summary(out, "the engine's layout")
 
 
 def blocks(sim, st, lo, hi, material, pairs, repeats, steps):
@@ -402,6 +504,9 @@ def main(argv=None):
     ap.add_argument("--springs", action="store_true",
                     help="the force kernel alone on each bed with its springs as float64 / "
                          "float32 x 3 / 6 columns (12-48 B per entry), alternating")
+    ap.add_argument("--state", action="store_true",
+                    help="the force kernel alone on each bed with the particles' state as the "
+                         "engine's arrays, copies, or vectors side by side in rows, alternating")
     ap.add_argument("--quiet", type=float, default=0.9,
                     help="--interleave, --parts: a round counts as quiet when its lower "
                          "bandwidth probe reached this fraction of the run's best probe (0-1]")
@@ -446,6 +551,9 @@ def main(argv=None):
             if not 1 <= m <= sim.n_free:
                 ap.error(f"--ranges {m}: a range holds 1 .. {sim.n_free} particles (the bed)")
         ranges(sim, args.ranges, args.repeats, args.reps)
+        return
+    if args.state:
+        state([timed_bed(n) for n in dict.fromkeys(args.n)], args.repeats)
         return
     if args.springs:
         springs([timed_bed(n) for n in dict.fromkeys(args.n)], args.repeats)

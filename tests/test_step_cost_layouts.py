@@ -1,7 +1,8 @@
-"""``benchmarks/step_cost.py --springs`` times the force kernel with the springs held in other
-layouts than the engine's; the timings only mean something if every layout computes the same
-contacts. Checked here on a small cohesive bed in contact: float64 layouts give the engine's
-forces, torques and springs bitwise, float32 ones agree to float32 rounding of the springs."""
+"""``benchmarks/step_cost.py --springs`` and ``--state`` time the force kernel with the springs,
+or the particles' state, held in other layouts than the engine's; the timings only mean
+something if every layout computes the same contacts. Checked here on a small cohesive bed in
+contact: float64 spring layouts and every state layout give the engine's forces, torques and
+springs bitwise, float32 springs agree to their rounding."""
 
 import pathlib
 import sys
@@ -67,3 +68,44 @@ def test_spring_layouts_compute_the_same_contacts(bed):
 def test_spring_layout_refuses_too_few_columns():
     with pytest.raises(ValueError, match="needs >= 3 columns, got 2"):
         step_cost.spring_layout(np.zeros((4, 3)), np.float64, 2)
+
+
+def _forces_in(sim, arrays):
+    """(f, t, springs after) of one force evaluation from the bed's state held as ``arrays``
+    (``step_cost.state_layout``); the bed's own arrays are left as they were."""
+    with step_cost.restored(sim), step_cost.state_in(sim, arrays):
+        with step_cost.restored(sim):  # the layout's own sums too
+            sim.f[...] = 0.0
+            sim.t[...] = 0.0
+            step_cost._range_forces(sim, sim.units, sim.uwork)
+            return sim.f.copy(), sim.t.copy(), sim.histf.copy()
+
+
+def test_state_layouts_compute_the_same_contacts(bed):
+    """``--state`` times one kernel on the state in other layouts: it must see the same bed."""
+    sim = bed
+    f0, t0, h0 = _forces_in(sim, step_cost.state_layout(sim, None))
+    assert np.abs(f0).max() > 0 and np.abs(h0).max() > 0
+    for name, kind in step_cost.STATE_LAYOUTS.items():
+        arrays = step_cost.state_layout(sim, kind)
+        for k in step_cost.STATE_NAMES:
+            got, own = arrays[k], getattr(sim, k)
+            assert np.array_equal(got[:, :3] if got.ndim == 2 else got, own), (name, k)
+            assert got.flags.c_contiguous and got.dtype == own.dtype, (name, k)
+            if kind is not None:
+                assert not np.shares_memory(got, own), (name, k)
+        if isinstance(kind, tuple):  # a particle's vectors of a group really lie side by side
+            for width, names in kind:
+                base = arrays[names[0]].ctypes.data
+                for k, name in enumerate(names):
+                    assert arrays[name].ctypes.data == base + 24 * k, (name, names)
+                    assert arrays[name].strides[0] == 8 * width, (name, names)
+        f, t, h = _forces_in(sim, arrays)
+        got = (f[:, :3], t[:, :3], h)
+        assert all(np.array_equal(g, r) for g, r in zip(got, (f0, t0, h0))), name
+    assert sim.x.shape == (sim.n_free, 3)  # the bed holds its own arrays again
+
+
+def test_state_layout_refuses_rows_too_narrow(bed):
+    with pytest.raises(ValueError, match="a row of 5 float64 cannot hold 2 vectors"):
+        step_cost.state_layout(bed, ((5, ("v", "w")),))
