@@ -20,6 +20,7 @@ the beds were timed after 1000 steps, while both were still falling and compacti
     python benchmarks/step_cost.py 1000000 --blocks 1024,4 512,4 2048,4 --repeats 5
     python benchmarks/step_cost.py 10000 1000000 --springs --repeats 11
     python benchmarks/step_cost.py 10000 1000000 --state --repeats 11
+    python benchmarks/step_cost.py 10000 1000000 --lists --repeats 9
 
 With ``--interleave`` the summary also gives each case's ratio to the first case round by
 round (each round's blocks follow one another within minutes), the median of those and their
@@ -45,7 +46,10 @@ the force kernel alone on the engine's own units, and the drift pass alone (half
 drift, exit flags, the next force sum started: what the time loop runs before the force
 kernel), each part repeated on the same state, which is restored after each round. Each
 round is bracketed by the memory probes of ``--interleave``; the summary gives each part's
-ratio to the first bed's round by round, over all rounds and over the quiet ones.
+ratio to the first bed's round by round, over all rounds and over the quiet ones, and the
+ratio of the fastest blocks (each bed's best, and its 25th percentile): the other guests of a
+shared host only ever slow a block down, so these come nearest to a quiet host's ratio (as
+the fastest blocks of ``thread_scaling.py``).
 
 ``--blocks BC,SL ...``: the blocked cell order's parameters (``neighbors.BLOCK_CELLS``,
 ``SLAB_LAYERS``; the first pair is the reference) on this host's caches. One bed of N is
@@ -73,6 +77,15 @@ engine's type, so the same compiled kernel runs on each layout (see :func:`state
 partner's vectors then lie in 3-4 cache lines instead of 5 arrays. The beds and the layouts
 alternate over ``--repeats`` rounds; the summary gives each layout's median and its ratio to
 the engine's arrays round by round.
+
+``--lists``: which particle of a pair the half list lists it under. Each bed runs as two
+Simulations from one state: the engine's (each pair under its later particle, partners
+behind the row) and one whose lists are turned around after every rebuild (under the earlier
+particle, partners ahead: the engine before 2026-12-20; ``neighbors.transposed_half_list``,
+the same force units, which stay race-free). Timed in turn over ``--repeats`` rounds: the force
+kernel alone and a block of ``--steps`` whole steps, the time spent turning the lists around
+taken off the second's blocks. The two runs compute the same physics in another summation
+order, so they drift apart by rounding over the blocks.
 """
 
 from __future__ import annotations
@@ -238,7 +251,7 @@ def parts(beds, repeats, steps, quiet):
     two memory probes (:func:`bandwidth`). The summary gives each part's median and, for the
     beds after the first, each part's ratio to the first bed's round by round (median and
     range), over all rounds and again over the rounds whose lower probe reached ``quiet`` x the
-    run's best."""
+    run's best, and the ratio of the beds' fastest blocks (best, 25th percentile)."""
     out = {}
 
     def one_round(r):
@@ -285,6 +298,13 @@ def parts(beds, repeats, steps, quiet):
                               f"{max(paired):.3f})")
             print(f"    round by round against {next(iter(out))}: " + ", ".join(ratios),
                   flush=True)
+            fast = []
+            for k, v in row.items():
+                mine, ref = [v[r] for r in rounds], [first[k][r] for r in rounds]
+                fast.append(f"{k} {min(mine) / min(ref):.3f} (25th percentiles "
+                            f"{np.percentile(mine, 25) / np.percentile(ref, 25):.3f})")
+            print(f"    fastest blocks against {next(iter(out))}'s: " + ", ".join(fast),
+                  flush=True)
 
     probed_rounds(repeats, one_round, summary, quiet)
 
@@ -304,6 +324,72 @@ def spring_layout(hist, dtype, cols):
     out = np.zeros((hist.shape[0], cols), dtype)
     out[:, :hist.shape[1]] = hist
     return out
+
+
+class EarlierLists(Simulation):
+    """The engine with the free-free half list turned around after every rebuild: each pair
+    listed under its earlier particle (``neighbors.transposed_half_list``), as before
+    2026-12-20. ``flip_seconds``: the time spent turning the lists around (for ``--lists`` to
+    take off its blocks)."""
+
+    flip_seconds = 0.0
+
+    def _flip(self):
+        t0 = time.perf_counter()
+        rec = (self._recf,) if self._recf.shape[0] == self.nbf.size else ()
+        out = neighbors.transposed_half_list(self.offf, self.nbf, self.histf, *rec)
+        self.offf, self.nbf, self.histf = out[:3]
+        if rec:
+            self._recf = out[3]
+        self._sync_touch()
+        self._entry_rows()
+        self.flip_seconds += time.perf_counter() - t0
+
+    def _rebuild(self):
+        self._flip()  # back under the later particle: what the rebuild's spring remap reads
+        super()._rebuild()
+        self._flip()
+
+
+def lists(beds, repeats, steps, cache):
+    """``--lists``: each bed as the engine runs it and as :class:`EarlierLists` from the same
+    state (through a checkpoint in ``cache``), force kernel alone and whole steps, ns per
+    particle, alternating over ``repeats`` rounds (see the module's text)."""
+    pairs = []
+    for sim, spent in beds:
+        path = sim.save(cache / f".lists_{sim.n_free}.npz")
+        try:
+            early, _ = EarlierLists.load(path, sim.material, sim.wall_material, 1)
+        finally:
+            path.unlink()
+        early._flip()
+        early.flip_seconds = 0.0
+        pairs.append((_name(sim), {"the engine's (later)": sim, "earlier particle": early}))
+    out = {}
+    for r in range(repeats):
+        for bed, sims in pairs:
+            line = []
+            for name, s in (sims.items() if r % 2 == 0 else list(sims.items())[::-1]):
+                n = s.n_free
+                kernel = _timed_forces(s, s.units, s.uwork, max(3, int(3e6 // n))) / n * 1e9
+                p0, f0 = s.particle_steps, getattr(s, "flip_seconds", 0.0)
+                t0 = time.perf_counter()
+                s.run(steps)
+                spent_s = time.perf_counter() - t0 - (getattr(s, "flip_seconds", 0.0) - f0)
+                whole = spent_s / (s.particle_steps - p0) * 1e9
+                out.setdefault(bed, {}).setdefault(name, []).append((kernel, whole))
+                line.append(f"{name}: force kernel {kernel:.1f}, whole steps {whole:.1f}")
+            print(f"round {r}: {bed}: " + "; ".join(line) + " ns per particle", flush=True)
+    for bed, row in out.items():
+        ref = np.array(row["the engine's (later)"])
+        got = np.array(row["earlier particle"])
+        for c, what in enumerate(("force kernel", "whole steps")):
+            q = ref[:, c] / got[:, c]
+            print(f"  {bed}: {what}: the engine's lists {np.median(ref[:, c]):.1f}, turned "
+                  f"around {np.median(got[:, c]):.1f} ns per particle (medians; best "
+                  f"{ref[:, c].min():.1f} / {got[:, c].min():.1f}); round by round the engine's "
+                  f"/ turned around {np.median(q):.3f} ({q.min():.3f}-{q.max():.3f})",
+                  flush=True)
 
 
 def _layout_summary(out, ref_name):
@@ -427,10 +513,9 @@ def springs(beds, repeats):
     _layout_summary(out, "the engine's layout")
 
 
-def blocks(sim, st, lo, hi, material, pairs, repeats, steps):
-    """``--blocks``: the settled ``sim`` (from state ``st`` in the box [lo, hi]) re-created with
-    each (block cells, slab layers) of ``pairs``; force kernel alone and whole steps, ns per
-    particle, the pairs alternating over ``repeats`` rounds, each against the first pair."""
+def recreated(sim, st, lo, hi, material, pairs):
+    """The settled ``sim`` (from state ``st`` in the box [lo, hi]) re-created with each
+    (block cells, slab layers) of ``pairs`` and run 200 steps: pair -> ``Simulation``."""
     where = {int(p): k for k, p in enumerate(st.pid)}
     rows = np.array([where[int(p)] for p in sim.pid], np.int64)
     x, v, w = st.x.copy(), st.v.copy(), st.w.copy()
@@ -452,6 +537,15 @@ def blocks(sim, st, lo, hi, material, pairs, repeats, steps):
                   f"{s.units.shape[0] - 1} force units", flush=True)
     finally:
         neighbors.BLOCK_CELLS, neighbors.SLAB_LAYERS = kept_globals
+    return sims
+
+
+def blocks(sim, st, lo, hi, material, pairs, repeats, steps):
+    """``--blocks``: the settled ``sim`` (from state ``st`` in the box [lo, hi]) re-created with
+    each (block cells, slab layers) of ``pairs`` (:func:`recreated`); force kernel alone and
+    whole steps, ns per particle, the pairs alternating over ``repeats`` rounds, each against
+    the first pair."""
+    sims = recreated(sim, st, lo, hi, material, pairs)
     out = {}
     for r in range(repeats):
         for key in (list(sims) if r % 2 == 0 else list(sims)[::-1]):
@@ -507,6 +601,9 @@ def main(argv=None):
     ap.add_argument("--state", action="store_true",
                     help="the force kernel alone on each bed with the particles' state as the "
                          "engine's arrays, copies, or vectors side by side in rows, alternating")
+    ap.add_argument("--lists", action="store_true",
+                    help="the force kernel alone and whole steps on each bed with the half "
+                         "list as the engine builds it and turned around, alternating")
     ap.add_argument("--quiet", type=float, default=0.9,
                     help="--interleave, --parts: a round counts as quiet when its lower "
                          "bandwidth probe reached this fraction of the run's best probe (0-1]")
@@ -551,6 +648,10 @@ def main(argv=None):
             if not 1 <= m <= sim.n_free:
                 ap.error(f"--ranges {m}: a range holds 1 .. {sim.n_free} particles (the bed)")
         ranges(sim, args.ranges, args.repeats, args.reps)
+        return
+    if args.lists:
+        lists([timed_bed(n) for n in dict.fromkeys(args.n)], args.repeats, args.steps,
+              args.cache)
         return
     if args.state:
         state([timed_bed(n) for n in dict.fromkeys(args.n)], args.repeats)

@@ -109,3 +109,31 @@ def test_state_layouts_compute_the_same_contacts(bed):
 def test_state_layout_refuses_rows_too_narrow(bed):
     with pytest.raises(ValueError, match="a row of 5 float64 cannot hold 2 vectors"):
         step_cost.state_layout(bed, ((5, ("v", "w")),))
+
+
+def test_lists_turned_around_compute_the_same_physics(bed, tmp_path):
+    """``--lists`` times the engine against a copy whose half list is turned around after every
+    rebuild (each pair under its earlier particle): the same contacts and forces, summed in
+    another order, through rebuilds that carry the springs over."""
+    sim = bed
+    path = sim.save(tmp_path / "bed.npz")
+    ref, _ = Simulation.load(path, sim.material, sim.wall_material, 1)
+    early, _ = step_cost.EarlierLists.load(path, sim.material, sim.wall_material, 1)
+    early._flip()
+    rows = np.repeat(np.arange(early.n_free), np.diff(early.offf))
+    assert np.all(rows < early.nbf) and early.nbf.size == ref.nbf.size  # under the earlier one
+    assert np.all(np.repeat(np.arange(ref.n_free), np.diff(ref.offf)) > ref.nbf)
+    r0 = ref.rebuilds
+    for s in (ref, early):
+        s.run(500)
+    assert ref.rebuilds - r0 >= 5 and early.rebuilds == ref.rebuilds  # springs carried over
+    assert early.flip_seconds > 0
+    rows = np.repeat(np.arange(early.n_free), np.diff(early.offf))
+    assert np.all(rows < early.nbf)  # still turned around after its rebuilds
+    # rounding alone: the two runs part by ~1e-14 per step, growing ~e-fold every ~250 steps
+    # on this settling bed (2e-12 after 450 steps; a spring carried with the wrong sign
+    # over a rebuild would part them at once)
+    for a, b in ((early.v, ref.v), (early.w, ref.w)):
+        scale = np.abs(b).max()
+        assert scale > 0 and np.abs(a - b).max() < 1e-9 * scale
+    assert not np.array_equal(early.v, ref.v)  # another summation order really ran

@@ -75,7 +75,7 @@ def test_blocked_order_lists_and_units(blocked, monkeypatch):
     """On a bed binned in the blocked order: the lists equal brute force, the one-scan build
     and its count + fill fallback give the same lists entry for entry (both in scan order,
     which the force kernel's summation order follows), and every half-list pair of a row in
-    unit u joins a particle of unit u or u + 1."""
+    unit u joins a particle of unit u or u - 1."""
     import tpmsflow.dem.run as run_mod
     sim = _bed()
     nx, ny, nz = sim.grid.nc
@@ -88,7 +88,7 @@ def test_blocked_order_lists_and_units(blocked, monkeypatch):
     assert np.array_equal(sim.nbf, capped[0]) and np.array_equal(sim.nbw, capped[1])
     assert np.count_nonzero(np.diff(sim.units)) >= 4
     du = unit_steps(sim)
-    assert du.min() >= 0 and du.max() <= 1 and np.any(du == 1)
+    assert du.min() >= -1 and du.max() <= 0 and np.any(du == -1)
 
 
 def test_blocked_order_same_physics_as_z_major(monkeypatch):

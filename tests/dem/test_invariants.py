@@ -126,9 +126,9 @@ def test_neighbor_list_equals_brute_force(seed):
                      skin=0.3 * D, max_overlap=0.99)
 
     def check():
-        # free-free: a half list, every unordered pair exactly once, listed under the lower row
+        # free-free: a half list, every unordered pair exactly once, listed under the higher row
         rows = [(i, int(j)) for i in range(sim.n_free) for j in sim.nbf[sim.offf[i]:sim.offf[i + 1]]]
-        assert all(i < j for i, j in rows)
+        assert all(i > j for i, j in rows)
         got_f = [frozenset((int(sim.pid[i]), int(sim.pid[j]))) for i, j in rows]
         assert len(set(got_f)) == len(got_f)
         got_f = set(got_f)
@@ -238,7 +238,7 @@ def test_bitwise_identical_one_and_two_threads():
 
 def unit_steps(sim):
     """For every free-free half-list pair (row i, partner j): unit of j minus unit of i in the
-    force kernel's units (race-free: 0 or 1 only)."""
+    force kernel's units (race-free: 0 or -1 only)."""
     unit_of = np.searchsorted(sim.units, np.arange(sim.n_free), side="right") - 1
     rows = np.repeat(np.arange(sim.n_free), np.diff(sim.offf))
     return unit_of[sim.nbf] - unit_of[rows]
@@ -255,7 +255,7 @@ def assert_lists_exact(sim, ascending=True):
         assert len(got) == nb.size
         ref = brute_force_pairs(sim.x, sim.radius, x2, r2, sim.skin, same)
         if same:
-            ref = {(a, b) for a, b in ref if a < b}
+            ref = {(a, b) for a, b in ref if a > b}
         assert got == ref
         assert np.array_equal(sim.rowf if same else sim.roww, i)
         same_row = i[1:] == i[:-1]
@@ -266,8 +266,8 @@ def assert_lists_exact(sim, ascending=True):
 
 def test_force_units_race_free():
     """The force kernel runs units of one parity in parallel: every half-list pair of a row
-    in unit u must join a particle of unit u or u + 1, so that units two apart never write
-    the same particle (on a dense bed, whose rows reach into the next unit)."""
+    in unit u must join a particle of unit u or u - 1, so that units two apart never write
+    the same particle (on a dense bed, whose rows reach into the unit before)."""
     st, lo, hi = dense_pack(2000)
     sim = Simulation(st, lo, hi, Material(cohesion=35e3), dt=1e-6)
     sim.run(400)
@@ -275,7 +275,7 @@ def test_force_units_race_free():
     assert u[0] == 0 and u[-1] == sim.n_free and np.all(np.diff(u) >= 0)
     assert np.count_nonzero(np.diff(u)) >= 8
     du = unit_steps(sim)
-    assert du.min() >= 0 and du.max() <= 1 and np.any(du == 1)
+    assert du.min() >= -1 and du.max() <= 0 and np.any(du == -1)
 
 
 def test_force_units_balance_cost_not_count():
@@ -313,22 +313,24 @@ def _sorted_start(sim):
 
 
 def test_force_units_balance_two_threads():
-    """The engine's units split the force kernel's work (particles + entries) evenly among 2
-    threads in both phases, where whole z-layers cannot (a bed of ~21 layers of cells: one
-    layer per unit leaves one thread 14 % more than the mean), and they are race-free."""
+    """The engine's units split the force kernel's work (particles + entries + contacts, the
+    measure they are cut by: ``work_cost``) evenly among 2 threads in both phases, where whole
+    z-layers cannot (a bed of ~21 layers of cells: one layer per unit leaves one thread 14 %
+    more than the mean), and they are race-free. (Measured by entries alone, without the
+    contacts, the same units balance to 0.986.)"""
     from tpmsflow.dem.constants import N_UNITS
-    from tpmsflow.dem.neighbors import entry_cost, layer_units, units_balance
+    from tpmsflow.dem.neighbors import layer_units, units_balance, work_cost
     st, lo, hi = dense_pack(2000)
     sim = Simulation(st, lo, hi, Material(cohesion=35e3), dt=1e-6)
     sim.run(400)
     sim._rebuild()
-    cost = entry_cost(sim.offf, sim.offw)
+    cost = work_cost(sim.x, sim.radius, sim.xw, sim.radw, sim.offf, sim.nbf, sim.offw, sim.nbw)
     layers = layer_units(_sorted_start(sim), sim.grid.slabs, N_UNITS, cost)
     assert units_balance(layers, cost, 2) < 0.9  # the scene is one where layers are coarse
     assert units_balance(sim.units, cost, 2) > 0.99
     assert units_balance(sim.units, cost, 4) >= units_balance(layers, cost, 4)
     du = unit_steps(sim)
-    assert du.min() >= 0 and du.max() <= 1
+    assert du.min() >= -1 and du.max() <= 0
 
 
 def _landing_lattice(steps=3500):
@@ -384,28 +386,28 @@ def test_force_units_balance_contacts():
     assert units_balance(by_entries, cost, 2) < 0.9
     assert units_balance(sim.units, cost, 2) > 0.99
     du = unit_steps(sim)
-    assert du.min() >= 0 and du.max() <= 1
+    assert du.min() >= -1 and du.max() <= 0
 
 
 def test_force_units_never_race():
-    """Equal-work cuts are pushed back where a unit's rows reach past the next unit: a list in
-    which every row pairs with the particle ``span`` ahead (up to a layer of 40 particles, as
-    a grid allows; 64 equal units would hold 19) gets units whose pairs join unit u or u + 1
+    """Equal-work cuts are pulled down where a unit's rows reach below the unit before: a list in
+    which every row pairs with the particle ``span`` behind (up to a layer of 40 particles, as
+    a grid allows; 64 equal units would hold 19) gets units whose pairs join unit u or u - 1
     only, and still splits the work evenly in two in both phases."""
     from tpmsflow.dem.neighbors import force_units, units_balance
     n, nz = 1200, 30
     start = np.linspace(0, n, nz + 1).astype(np.int64)  # 1 cell per layer, 40 particles each
     slabs = np.arange(nz + 1, dtype=np.int64)  # 1 cell per slab
     for span in (1, 10, 25, 40):
-        i = np.arange(n - span)
-        offf = np.concatenate([[0], np.cumsum(np.r_[np.ones(n - span), np.zeros(span)])]).astype(np.int64)
-        nbf = (i + span).astype(np.int32)
+        i = np.arange(span, n)
+        offf = np.concatenate([[0], np.cumsum(np.r_[np.zeros(span), np.ones(n - span)])]).astype(np.int64)
+        nbf = (i - span).astype(np.int32)
         cost = np.arange(n + 1, dtype=np.int64) + offf
         b = force_units(start, slabs, 64, cost, offf, nbf)
         assert b[0] == 0 and b[-1] == n and np.all(np.diff(b) >= 0)
         unit_of = np.searchsorted(b, np.arange(n), side="right") - 1
         du = unit_of[nbf] - unit_of[i]
-        assert du.min() >= 0 and du.max() <= 1, span
+        assert du.min() >= -1 and du.max() <= 0, span
         assert units_balance(b, cost, 2) > 0.99 and b.size - 1 >= 8, span
 
 

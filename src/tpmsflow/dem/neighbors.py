@@ -1,15 +1,15 @@
 """Neighbour search: a uniform cell grid plus a Verlet skin, CSR neighbour lists.
 
-Free particles keep two CSR lists: free-free (``nbf``), a *half* list (pair i < j listed once,
-under i, in the spatially sorted order), and free-frozen (``nbw``), listed under the free
-particle. Frozen particles are binned once into their own grid at set-up; frozen-frozen pairs
-never appear.
+Free particles keep two CSR lists: free-free (``nbf``), a *half* list (pair i > j listed once,
+under i, the later particle in the spatially sorted order), and free-frozen (``nbw``), listed
+under the free particle. Frozen particles are binned once into their own grid at set-up;
+frozen-frozen pairs never appear.
 
 The particles are sorted by cell, in the cell order of :func:`cell_rows` (z-major, or on large
 grids slabs of z-layers cut into blocks of y-rows). The half list is paired with a split of the
 sorted particles into *units* (:func:`force_units`: whole slabs of z-layers, :func:`layer_units`,
 or equal shares of work cut at any particle where that balances the threads better): a pair of
-unit u joins particles of unit u or unit u + 1, so units of equal parity never write the same
+unit u joins particles of unit u or unit u - 1, so units of equal parity never write the same
 particle and the force kernel runs even units in parallel, then odd ones, race-free and with a
 summation order that does not depend on the number of threads. The units are split by work
 (particles + list entries + contacts, :func:`work_cost`), not by particle count.
@@ -231,8 +231,20 @@ def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, rows, skin, same, fill,
     ``offsets[i]`` (same scan order). ``capped`` (n, cap) not empty: one pass, the first ``cap``
     of row i into ``capped[i]`` and ``counts[i]`` = how many in all (the caller falls back to
     count + fill when a row overflows). ``same``: set s is the cell-sorted set of i itself, and
-    only j > i is listed (half list); in sorted order every j of a lower cell is < i, so
-    starting each cell's range at i + 1 is the whole test.
+    only j < i is listed (half list); in sorted order every j of a higher cell is > i, so
+    ending each cell's range at i is the whole test.
+
+    Why the pair is listed under the later particle (partners j < i, "backward"; the engine
+    listed it under the earlier one until 2026-12-20): the force kernel then reads a partner's
+    rows after the sweep over its own rows has brought them in, instead of being the first to
+    touch them, ahead of that sweep, where the hardware prefetchers do not follow (counted by
+    ``benchmarks/reuse.py``: at 10^6 and a 1 MB cache, partner-x misses 0.70 -> 0.36 per
+    particle, the own rows' 0.09 -> 0.58, the total the same). Measured (``benchmarks/README.md``,
+    2026-12-20 from 07:33), 1 thread, the settled SJKR beds of ``benchmarks/step_cost.py`` with
+    their lists turned around, in one process: force kernel alone (11 rounds) 10^6 bed 89.9 ->
+    75.6 ns per particle (round by round 0.915), 10k bed 69.3 -> 67.4 (0.994); whole steps
+    (``--lists``, 9 rounds) 10^6 88.0 -> 83.8 ns per particle-step (0.926), 10k 68.2 -> 69.9
+    (1.013): the flat cost 10^6 / 10^4 1.275 -> 1.196.
     """
     n = x.shape[0]
     skip = near.shape[0] > 0
@@ -255,9 +267,9 @@ def scan_neighbors(x, rad, xs, rads, start_s, lo, h, nc, rows, skin, same, fill,
                 # other jobs: free-free list build 34 -> 19 ms, free-frozen 11 -> 6 ms)
                 row = rows[cz * nc[1] + cy]
                 j0 = start_s[row + x0]
-                if same and j0 <= i:
-                    j0 = i + 1
                 j1 = start_s[row + x1]
+                if same and j1 > i:
+                    j1 = i
                 if fill:
                     for j in range(j0, j1):
                         if _near(x, i, xs, j, rad[i] + rads[j] + skin):
@@ -314,7 +326,7 @@ def near_cells(start_s, rows, nc):
 def build_list(x, rad, xs, rads, start_s, grid: Grid, skin: float, same: bool, cap: int = 0,
                near=None):
     """CSR neighbour list (offsets int64 (n+1,), nb int32) of x against the binned set xs
-    (``same``: x is xs itself, sorted by cell; half list, pairs i < j only). ``near``: the
+    (``same``: x is xs itself, sorted by cell; half list, pairs i > j only). ``near``: the
     set's :func:`near_cells` (particles with nothing of the set in their 27 cells are not
     scanned), or None.
 
@@ -450,19 +462,19 @@ def units_balance(bounds, cost, g, load=None):
 
 
 @njit(cache=CACHE)
-def row_reach(offf, nbf):
-    """``reach[k]`` (n + 1,): one past the largest particle that a row < k pairs with in the
-    half list (at least k): the rows of a unit ending at k write no particle at or beyond it."""
+def row_floor(offf, nbf):
+    """``floor[k]`` (n + 1,): the smallest particle that a row >= k pairs with in the half list
+    (at most k): the rows of a unit starting at k write no particle below it."""
     n = offf.shape[0] - 1
-    reach = np.empty(n + 1, INDEX)
-    reach[0] = 0
-    r = 0
-    for i in range(n):
-        r = max(r, i + 1)
+    floor = np.empty(n + 1, INDEX)
+    floor[n] = n
+    r = n
+    for i in range(n - 1, -1, -1):
+        r = min(r, i)
         for k in range(offf[i], offf[i + 1]):
-            r = max(r, nbf[k] + 1)
-        reach[i + 1] = r
-    return reach
+            r = min(r, nbf[k])
+        floor[i] = r
+    return floor
 
 
 @njit(inline="always")
@@ -484,9 +496,9 @@ def force_units(start, slabs, n_units, cost, offf, nbf):
 
     - :func:`layer_units` (whole slabs of z-layers, always race-free), and
     - m = ``n_units`` .. 2 units of *equal work* cut at any particle (the first particle at
-      or past each share of ``cost``), each bound pushed back as far as race-freedom needs:
-      the rows of unit u must pair with no particle of unit u + 2 or beyond (``row_reach``),
-      so every unit is about as long as a slab plus a row of cells at least;
+      or past each share of ``cost``), cut from the top, each bound pulled down as far as
+      race-freedom needs: the rows of unit u must pair with no particle of unit u - 2 or below
+      (``row_floor``), so every unit is about as long as a slab plus a row of cells at least;
 
     ties (within ``BALANCE_TOL`` for every thread count) go to the slab split, then to more
     units. Depends only on the particles and their
@@ -512,18 +524,18 @@ def force_units(start, slabs, n_units, cost, offf, nbf):
     b = np.empty(n_units + 1, INDEX)
     for q in range(nth):
         best_eff[q] = units_balance(best, cost, BALANCE_THREADS[q], load)
-    reach = row_reach(offf, nbf)
+    floor = row_floor(offf, nbf)
     for m in range(n_units, 1, -1):
         b = b[:m + 1]
         b[0] = 0
         b[m] = n
-        for u in range(1, m):
-            b[u] = np.searchsorted(cost, (cost[n] * u) // m)
-            if u >= 2:  # pushed back where unit u - 2 would reach past it
-                b[u] = min(max(b[u], reach[b[u - 1]]), n)
+        for u in range(m - 1, 0, -1):  # from the top: the mirror of cuts made for pairs
+            b[u] = np.searchsorted(cost, (cost[n] * u) // m)  # listed under the earlier one
+            if u <= m - 2:  # pulled down where unit u + 1 would reach below it
+                b[u] = min(b[u], floor[b[u + 1]])
         ok = True  # (true by construction; checked, as the kernel's race-freedom rests on it)
-        for u in range(m - 1):
-            if reach[b[u + 1]] > b[u + 2]:
+        for u in range(2, m + 1):
+            if floor[b[u]] < b[u - 1]:
                 ok = False
                 break
         if not ok:
@@ -633,7 +645,7 @@ def remap_history(order, new_off, new_nb, old_off, old_nb, old_hist, half, new_h
     """Carry the tangential springs over a rebuild.
 
     New particle i was old particle ``order[i]``. ``half`` (free-free half list): new pair
-    (i, j), i < j, was stored under old min(order[i], order[j]), as seen from that particle:
+    (i, j), i > j, was stored under old max(order[i], order[j]), as seen from that particle:
     the spring is copied, negated when the pair's order flipped. Otherwise (frozen list) j is
     unchanged. Springs of pairs absent from the old list start at zero.
     """
@@ -646,7 +658,7 @@ def remap_history(order, new_off, new_nb, old_off, old_nb, old_hist, half, new_h
             sign = 1.0
             if half:
                 b = order[j]
-                if b < a:
+                if b > a:
                     a, b = b, a
                     sign = -1.0
             new_hist[k, 0] = 0.0
@@ -658,6 +670,24 @@ def remap_history(order, new_off, new_nb, old_off, old_nb, old_hist, half, new_h
                     new_hist[k, 1] = sign * old_hist[kk, 1]
                     new_hist[k, 2] = sign * old_hist[kk, 2]
                     break
+
+
+def transposed_half_list(off, nb, hist, *per_entry):
+    """The half list ``off``, ``nb`` with every pair listed under its other particle: entry
+    (i, j) becomes (j, i), each new row's partners ascending. Returns (off, nb, hist, *arrays):
+    the springs ``hist`` (k, 3) negated (seen from the other particle), each array of
+    ``per_entry`` (one row per entry: contact records, flags) carried along. Force units that
+    were race-free for the list stay race-free for its transpose (the pairs joining two units
+    are the same pairs). For checkpoints written while pairs were listed under the earlier
+    particle (:meth:`~tpmsflow.dem.run.Simulation.load`)."""
+    n = off.shape[0] - 1
+    rows = np.repeat(np.arange(n, dtype=INDEX), np.diff(off))
+    new_rows = nb.astype(INDEX)
+    order = np.lexsort((rows, new_rows))
+    new_off = np.zeros(n + 1, off.dtype)
+    np.cumsum(np.bincount(new_rows, minlength=n), out=new_off[1:])
+    return (new_off, np.ascontiguousarray(rows[order], nb.dtype), -hist[order],
+            *(a[order] for a in per_entry))
 
 
 def brute_force_pairs(x, rad, xs, rads, skin, same):

@@ -15,7 +15,8 @@ from .integrate import (advance, compute_forces, final_integrate, first_nonfinit
                         initial_integrate, kick_factors, scratch, sleep_pass)
 from .neighbors import (Grid, build_list, cell_of, cell_rows, counting_sort, entry_cost,
                         entry_rows, force_units, layer_units, near_cells, permuted,
-                        remap_history, touch_flags, unit_work, work_cost)
+                        remap_history, touch_flags, transposed_half_list, unit_work,
+                        work_cost)
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
 from .state import State
 
@@ -36,8 +37,9 @@ class StabilityError(RuntimeError):
 
 
 #: version of the checkpoint layout; bump whenever the arrays saved by ``Simulation.save`` change
-#: (2: free-free half list + force units)
-CHECKPOINT_LAYOUT = 2
+#: (2: free-free half list + force units; 3: the half list's pairs under the later particle,
+#: see ``neighbors.scan_neighbors``; layout 2 is read and turned around)
+CHECKPOINT_LAYOUT = 3
 _CKPT_ARRAYS = ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face", "f", "t",
                 "ovl", "x0", "offf", "nbf", "histf", "offw", "nbw", "histw", "units", "_recf",
                 "_recw",
@@ -611,9 +613,9 @@ class Simulation:
         except Exception as exc:  # zipfile/OSError/ValueError: a truncated or foreign file
             raise CheckpointError(f"cannot read checkpoint {path}: {exc}") from exc
         layout = int(data.get("layout", -1))
-        if layout != CHECKPOINT_LAYOUT:
-            raise CheckpointError(f"checkpoint {path} has layout {layout}, this engine writes "
-                                  f"{CHECKPOINT_LAYOUT}: refusing to load it")
+        if layout not in (2, CHECKPOINT_LAYOUT):
+            raise CheckpointError(f"checkpoint {path} has layout {layout}, this engine reads 2 "
+                                  f"and {CHECKPOINT_LAYOUT}: refusing to load it")
         sim = cls.__new__(cls)
         try:
             for k in _CKPT_ARRAYS:
@@ -629,6 +631,12 @@ class Simulation:
             sim.grid = Grid(lo=g[:3].copy(), h=float(g[3]), nc=nc, rows=rows, slabs=slabs)
         except KeyError as exc:
             raise CheckpointError(f"checkpoint {path} lacks {exc}") from exc
+        if layout == 2:  # pairs listed under the earlier particle: turned around, same units
+            rec = (sim._recf,) if sim._recf.shape[0] == sim.nbf.size else ()
+            out = transposed_half_list(sim.offf, sim.nbf, sim.histf, *rec)
+            sim.offf, sim.nbf, sim.histf = out[:3]
+            if rec:
+                sim._recf = out[3]
         sim._ncell = int(np.prod(sim.grid.nc))
         # written since sleeping particles (an older checkpoint of the same layout: off)
         sim.sleep_speed = float(data["o_sleep_speed"]) if "o_sleep_speed" in data else 0.0
