@@ -60,6 +60,15 @@ ARRAYS = (("x", 24), ("v", 24), ("w", 24), ("f", 24), ("t", 24), ("radius", 8), 
 CACHES_KB = (48, 512, 1024, 2048, 8192, 32768)
 
 
+def array_rows(sim):
+    """The rows of each array of ``ARRAYS`` in ``sim``: free particles, frozen ones, entries."""
+    rows = {k: sim.n_free for k in ("x", "v", "w", "f", "t", "radius", "mass")}
+    rows.update(xw=sim.xw.shape[0], radw=sim.xw.shape[0])
+    rows.update({k: sim.nbf.size for k in ("rowf", "nbf", "touchf", "histf")})
+    rows.update({k: sim.nbw.size for k in ("roww", "nbw", "touchw", "histw")})
+    return rows
+
+
 def line_bases(sizes):
     """The first line number of each array of ``ARRAYS`` with ``sizes[name]`` rows: each
     array starts at a line boundary, after the one before."""
@@ -222,12 +231,7 @@ def kernel_accesses(sim):
     """(lines, kinds, number of lines) of one force evaluation of ``sim`` (see the module's
     text): the contacts are the entries flagged in contact now (``touchf``, ``touchw``: the
     state after the bed's last force evaluation)."""
-    sizes = {"x": sim.n_free, "v": sim.n_free, "w": sim.n_free, "f": sim.n_free,
-             "t": sim.n_free, "radius": sim.n_free, "mass": sim.n_free, "xw": sim.xw.shape[0],
-             "radw": sim.xw.shape[0], "rowf": sim.nbf.size, "nbf": sim.nbf.size,
-             "touchf": sim.nbf.size, "histf": sim.nbf.size, "roww": sim.nbw.size,
-             "nbw": sim.nbw.size, "touchw": sim.nbw.size, "histw": sim.nbw.size}
-    b, nlines = line_bases(sizes)
+    b, nlines = line_bases(array_rows(sim))
     own = [b[k] for k in ("x", "v", "w", "f", "t", "radius", "mass")]
     basef = np.array(own + [b["x"], b["radius"], b["rowf"], b["nbf"], b["touchf"], b["histf"]],
                      np.int64)

@@ -328,7 +328,7 @@ def spring_layout(hist, dtype, cols):
 
 class EarlierLists(Simulation):
     """The engine with the free-free half list turned around after every rebuild: each pair
-    listed under its earlier particle (``neighbors.transposed_half_list``), as before
+    listed under its earlier particle (``Simulation._turn_half_list``), as before
     2026-12-20. ``flip_seconds``: the time spent turning the lists around (for ``--lists`` to
     take off its blocks)."""
 
@@ -336,11 +336,7 @@ class EarlierLists(Simulation):
 
     def _flip(self):
         t0 = time.perf_counter()
-        rec = (self._recf,) if self._recf.shape[0] == self.nbf.size else ()
-        out = neighbors.transposed_half_list(self.offf, self.nbf, self.histf, *rec)
-        self.offf, self.nbf, self.histf = out[:3]
-        if rec:
-            self._recf = out[3]
+        self._turn_half_list()
         self._sync_touch()
         self._entry_rows()
         self.flip_seconds += time.perf_counter() - t0

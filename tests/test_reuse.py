@@ -72,11 +72,10 @@ def test_the_access_sequence_touches_what_the_lists_hold(bed):
     sim = bed
     lines, kinds, nlines = reuse.kernel_accesses(sim)
     assert lines.size > 0 and lines.max() < nlines and np.all(lines[1:] != lines[:-1])
-    sizes = {"x": sim.n_free, "v": sim.n_free, "w": sim.n_free, "f": sim.n_free,
-             "t": sim.n_free, "radius": sim.n_free, "mass": sim.n_free, "xw": sim.xw.shape[0],
-             "radw": sim.xw.shape[0], "rowf": sim.nbf.size, "nbf": sim.nbf.size,
-             "touchf": sim.nbf.size, "histf": sim.nbf.size, "roww": sim.nbw.size,
-             "nbw": sim.nbw.size, "touchw": sim.nbw.size, "histw": sim.nbw.size}
+    sizes = reuse.array_rows(sim)
+    assert sizes["x"] == sim.n_free and sizes["histf"] == sim.nbf.size
+    assert sizes["radw"] == sim.xw.shape[0] and sizes["touchw"] == sim.nbw.size
+    assert set(sizes) == {name for name, _ in reuse.ARRAYS}
     base, total = reuse.line_bases(sizes)
     assert total == nlines
     width = dict(reuse.ARRAYS)

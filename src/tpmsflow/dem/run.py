@@ -331,6 +331,16 @@ class Simulation:
             self._nearw = near_cells(self._startw, self.grid.rows, self.grid.nc)
         return self._nearw
 
+    def _turn_half_list(self):
+        """Each free-free pair listed under its other particle (springs negated, the contact
+        records carried along; :func:`~tpmsflow.dem.neighbors.transposed_half_list`); the
+        entry rows and contact flags are left to the caller."""
+        rec = (self._recf,) if self._recf.shape[0] == self.nbf.size else ()
+        out = transposed_half_list(self.offf, self.nbf, self.histf, *rec)
+        self.offf, self.nbf, self.histf = out[:3]
+        if rec:
+            self._recf = out[3]
+
     def _sync_touch(self):
         """The force kernel's contact flags of the list entries, from the springs (see
         ``neighbors.touch_flags``; call it after changing ``histf``/``histw`` from outside)."""
@@ -632,11 +642,7 @@ class Simulation:
         except KeyError as exc:
             raise CheckpointError(f"checkpoint {path} lacks {exc}") from exc
         if layout == 2:  # pairs listed under the earlier particle: turned around, same units
-            rec = (sim._recf,) if sim._recf.shape[0] == sim.nbf.size else ()
-            out = transposed_half_list(sim.offf, sim.nbf, sim.histf, *rec)
-            sim.offf, sim.nbf, sim.histf = out[:3]
-            if rec:
-                sim._recf = out[3]
+            sim._turn_half_list()
         sim._ncell = int(np.prod(sim.grid.nc))
         # written since sleeping particles (an older checkpoint of the same layout: off)
         sim.sleep_speed = float(data["o_sleep_speed"]) if "o_sleep_speed" in data else 0.0
