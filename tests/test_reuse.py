@@ -17,18 +17,18 @@ from tpmsflow.dem import Material, Simulation  # noqa: E402
 
 
 def _lru_by_hand(lines, cap):
-    """Misses of an LRU cache of ``cap`` lines, simulated access by access."""
+    """Whether each access misses an LRU cache of ``cap`` lines, simulated access by access."""
     cache = OrderedDict()
-    miss = 0
-    for line in lines:
+    missed = np.zeros(lines.size, bool)
+    for t, line in enumerate(lines):
         if line in cache:
             cache.move_to_end(line)
         else:
-            miss += 1
+            missed[t] = True
             cache[line] = True
             if len(cache) > cap:
                 cache.popitem(last=False)
-    return miss
+    return missed
 
 
 def test_stack_distances_count_the_misses_of_an_lru_cache():
@@ -38,26 +38,17 @@ def test_stack_distances_count_the_misses_of_an_lru_cache():
                             rng.integers(0, 400, 3000)]).astype(np.int64)
     kinds = (lines % 3).astype(np.int8)
     caps = np.array([1, 2, 5, 16, 40, 97, 200, 1000], np.int64)
-    miss, cold = reuse.lru_misses(lines, kinds, caps, 400, 3)
-    for c, cap in enumerate(caps):
-        assert miss[c].sum() == _lru_by_hand(lines, cap), cap
-        missed = np.array([_missed(lines, t, cap) for t in range(lines.size)])
-        for k in range(3):  # each kind's misses, too
-            assert miss[c, k] == np.count_nonzero(missed[kinds == k]), (cap, k)
-    assert cold.sum() == np.unique(lines).size == miss[-1].sum()  # 1000 lines hold them all
-    # counted from t0 on: the same misses as by hand, the accesses before only filling
     t0 = 3000
+    miss, cold = reuse.lru_misses(lines, kinds, caps, 400, 3)
+    # counted from t0 on: the accesses before only fill the cache
     warm, _ = reuse.lru_misses(lines, kinds, caps, 400, 3, t0)
     for c, cap in enumerate(caps):
-        missed = [_missed(lines, t, cap) for t in range(t0, lines.size)]
-        assert warm[c].sum() == sum(missed) < miss[c].sum(), cap
-
-
-def _missed(lines, t, cap):
-    """Whether access t misses an LRU cache of ``cap`` lines (distinct lines since the last
-    touch of the same line >= cap, or never touched)."""
-    before = np.flatnonzero(lines[:t] == lines[t])
-    return before.size == 0 or np.unique(lines[before[-1] + 1:t]).size >= cap
+        missed = _lru_by_hand(lines, cap)
+        assert miss[c].sum() == np.count_nonzero(missed), cap
+        for k in range(3):  # each kind's misses, too
+            assert miss[c, k] == np.count_nonzero(missed[kinds == k]), (cap, k)
+        assert warm[c].sum() == np.count_nonzero(missed[t0:]) < miss[c].sum(), cap
+    assert cold.sum() == np.unique(lines).size == miss[-1].sum()  # 1000 lines hold them all
 
 
 @pytest.fixture(scope="module")
