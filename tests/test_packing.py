@@ -148,3 +148,71 @@ def test_solid_fraction_and_overlap_at_40d():
     ds = packing.make_packing(40 * D, seed=3, progress_every=0)
     assert ds.attrs["phi_measured"] == pytest.approx(0.62, abs=0.005)
     assert ds.attrs["max_overlap_over_d"] < 0.005
+
+
+# --- structure: contact number, bond order ----------------------------------------------------
+
+def _fcc(n_cells, spacing):
+    """fcc lattice of n_cells³ cubic cells with nearest-neighbour distance ``spacing``."""
+    a = spacing * math.sqrt(2.0)
+    basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
+    g = np.array([[i, j, k] for i in range(n_cells) for j in range(n_cells) for k in range(n_cells)])
+    return ((g[:, None, :] + basis[None]) * a).reshape(-1, 3), n_cells * a
+
+
+def test_structure_of_fcc_is_the_closed_form():
+    """Periodic fcc at contact: z = 12, and every particle's 12 bonds give Q6 = q6 =
+    sqrt(4π/13 Σ_m |<Y6m>|²) = 0.57452 (Steinhardt, Nelson & Ronchetti 1983, Table I)."""
+    x, L = _fcc(5, 1.0)
+    st = packing.structure(x - L / 2, L, 1.0)
+    assert st["contact_number_z"] == 12.0
+    assert st["q6_global"] == pytest.approx(0.57452, abs=1e-5)
+    assert st["q6_local_mean"] == pytest.approx(0.57452, abs=1e-5)
+    assert st["max_overlap_over_d"] < 1e-12
+    # spread out to 1.0015 d: no pair within the contact gap, same bond order
+    x2, L2 = _fcc(5, 1.0015)
+    st2 = packing.structure(x2 - L2 / 2, L2, 1.0)
+    assert st2["contact_number_z"] == 0.0 and st2["q6_global"] == pytest.approx(0.57452, abs=1e-5)
+
+
+def test_structure_z_matches_brute_force(small):
+    """z and the largest overlap of a random packing against all pairs with the minimum image."""
+    pos = small["position"].values
+    d, L = small.attrs["d"], small.attrs["L"]
+    n = len(pos)
+    close, best = 0, 0.0
+    for i in range(n - 1):
+        dx = pos[i + 1:] - pos[i]
+        dx -= L * np.round(dx / L)
+        r = np.sqrt(np.einsum("ij,ij->i", dx, dx)) / d
+        close += int(np.count_nonzero(r < packing.CONTACT_GAP))
+        best = max(best, 1.0 - float(r.min()))
+    assert small.attrs["contact_number_z"] == pytest.approx(2 * close / n, abs=1e-12)
+    assert packing.structure(pos, L, d)["max_overlap_over_d"] == pytest.approx(max(best, 0.0), abs=1e-12)
+    # a random packing near φ = 0.62: no crystalline order
+    assert small.attrs["q6_global"] < 0.1 and 0.3 < small.attrs["q6_local_mean"] < 0.5
+
+
+def test_default_packing_is_prestress_free(small):
+    """The default relaxation leaves overlaps below OVERLAP_TOL = 1e-6 d (measured over all pairs)."""
+    assert packing.OVERLAP_TOL == 1e-6
+    assert small.attrs["overlap_tol"] == 1e-6
+    pos = small["position"].values
+    assert _brute_max_overlap(pos, small.attrs["d"], small.attrs["L"]) < 1e-6
+
+
+#: sha256 of ``position`` (float64, C order) of the paper's packing: L = 100 d, φ = 0.62, seed 1,
+#: default tolerance; made by make_packing on 2 threads (258 s, 1653 FIRE iterations, numba 0.68.1,
+#: numpy 2.4.6); results/paper/README.md quotes it
+PAPER_PACKING_SHA256 = "7b9a75373080ba681e6a77fe595edf2415f5d2fbd1bf255a447a9ddf08fd02af"
+
+
+@pytest.mark.slow
+def test_paper_packing_regenerates_bitwise():
+    """The 100 d packing behind the committed paper runs regenerates bit for bit from its seed
+    (about 5 min on 2 threads; run with -m slow)."""
+    import hashlib
+
+    ds = packing.make_packing(100 * D, seed=1, progress_every=0)
+    assert ds.sizes["particle"] == 1_184_113
+    assert hashlib.sha256(np.ascontiguousarray(ds["position"].values).tobytes()).hexdigest() == PAPER_PACKING_SHA256

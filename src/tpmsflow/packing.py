@@ -37,6 +37,14 @@ from . import params
 
 log = logging.getLogger(__name__)
 
+#: default largest overlap left by the relaxation [1, in units of d]: prestress-free; at 2e-3 d the
+#: contacts start pre-compressed by up to 40 % of the SJKR equilibrium overlap at 35 kJ m-3, which
+#: bonds a cohesive powder into a network (docs/packing.md)
+OVERLAP_TOL = 1e-6
+#: contact number z counts pairs closer than this [1, in units of d]
+CONTACT_GAP = 1.001
+#: bond cutoff of the Steinhardt order parameters [1, in units of d]: the first shell
+Q6_CUTOFF = 1.2
 #: solid fraction bounds (exclusive) [1]
 PHI_RANGE = (0.3, 0.64)
 #: smallest cube edge in particle diameters [1]
@@ -378,6 +386,56 @@ def solid_fraction(position, radius, lo, hi) -> float:
     return float(np.sum(sphere_box_volume(position, radius, lo, hi)) / np.prod(hi - lo))
 
 
+def structure(position, L: float, d: float, *, periodic: bool = True) -> dict:
+    """Contact number and bond order of a packing of spheres of diameter ``d`` [m] in the cube of
+    edge ``L`` [m] (``position`` (n, 3) [m] inside [−L/2, L/2)³; ``periodic``: pairs across the
+    faces count, as in the periodic box the packing was relaxed in).
+
+    Returns ``contact_number_z`` (2 × pairs closer than CONTACT_GAP d per particle [1]),
+    ``q6_global`` (Steinhardt et al. 1983: Q6 = sqrt(4π/13 Σ_m |<Y6m>|²), the mean over all bonds
+    closer than Q6_CUTOFF d; ~0 without long-range order, 0.575 for fcc), ``q6_local_mean``
+    (the same per particle over its own bonds, averaged over particles with a bond: ~0.35-0.45 in
+    a random packing, 0.575 fcc) and ``max_overlap_over_d`` (largest 1 − r/d over all pairs)."""
+    from scipy.spatial import cKDTree
+
+    x = (np.asarray(position, float) + 0.5 * L) / d
+    Lb = L / d
+    if periodic:
+        x = np.mod(x, Lb)
+        x[x >= Lb] = 0.0
+    tree = cKDTree(x, boxsize=Lb if periodic else None)
+    pairs = tree.query_pairs(Q6_CUTOFF, output_type="ndarray")
+    n = len(x)
+    sep = x[pairs[:, 1]] - x[pairs[:, 0]]
+    if periodic:
+        sep -= Lb * np.round(sep / Lb)
+    r = np.sqrt(np.einsum("ij,ij->i", sep, sep))
+    from scipy.special import sph_harm_y
+
+    theta = np.arccos(np.clip(sep[:, 2] / r, -1.0, 1.0))  # polar angle of the bond
+    phi = np.arctan2(sep[:, 1], sep[:, 0])  # azimuth
+    nb = np.bincount(pairs.ravel(), minlength=n).astype(float)
+    has = nb > 0
+    glob = 0.0
+    loc = np.zeros(n)
+    # one m at a time (10^6 particles: 5e6 bonds); a bond seen from either end has the same
+    # Y_6m, since Y_lm(−r̂) = (−1)^l Y_lm(r̂)
+    for m in range(-6, 7):
+        y = sph_harm_y(6, m, theta, phi)
+        glob += abs(y.mean()) ** 2 if len(y) else np.nan
+        for part in (y.real, y.imag):
+            acc = np.bincount(pairs[:, 0], part, minlength=n) + np.bincount(pairs[:, 1], part, minlength=n)
+            loc[has] += (acc[has] / nb[has]) ** 2
+    q_glob = np.sqrt(4.0 * np.pi / 13.0 * glob)
+    q_loc = np.sqrt(4.0 * np.pi / 13.0 * loc[has])
+    return {
+        "contact_number_z": 2.0 * int(np.count_nonzero(r < CONTACT_GAP)) / n,
+        "q6_global": float(q_glob),
+        "q6_local_mean": float(q_loc.mean()) if q_loc.size else float("nan"),
+        "max_overlap_over_d": float(max(0.0, 1.0 - r.min())) if r.size else 0.0,
+    }
+
+
 def _n_cells(Lb, rc):
     nc = int(Lb / rc)
     if nc < 3:
@@ -385,7 +443,23 @@ def _n_cells(Lb, rc):
     return nc
 
 
-def _relax(x, Lb, *, overlap_tol, max_iter, skin, dt0, dt_max, progress_every, n_threads):
+def _eta(hist, it, max_ov, tol, now):
+    """Time left to reach ``tol`` [s, as h:mm:ss], from the decay rate of log(largest overlap) and
+    the wall time per iteration over the last quarter of the history (FIRE's overlaps decay about
+    exponentially once the configuration has untangled); "unknown" while it is not decaying."""
+    if len(hist) < 4:
+        return "unknown"
+    i0, ov0, t0 = hist[len(hist) * 3 // 4 - 1]
+    if it <= i0 or not (0.0 < max_ov < ov0):
+        return "unknown"
+    rate = (math.log(ov0) - math.log(max_ov)) / (it - i0)  # e-folds per iteration
+    left = math.log(max_ov / tol) / rate * (now - t0) / (it - i0)
+    m, sec = divmod(int(round(left)), 60)
+    return f"{m // 60}:{m % 60:02d}:{sec:02d} (from the overlap's recent decay rate)"
+
+
+def _relax(x, Lb, *, overlap_tol, max_iter, skin, dt0, dt_max, progress_every, progress_interval,
+           n_threads):
     """FIRE minimisation of the harmonic energy in the periodic box; x (units of d) is modified."""
     n = x.shape[0]
     nblk = (n + _BLOCK - 1) // _BLOCK
@@ -403,6 +477,8 @@ def _relax(x, Lb, *, overlap_tol, max_iter, skin, dt0, dt_max, progress_every, n
     half_skin2 = (0.5 * skin) ** 2
     rebuilds = 0
     t_start = time.perf_counter()
+    t_last = t_start
+    eta_hist = []  # (iteration, largest overlap, wall time) every progress_every iterations
     if n_threads is None and n < 50_000:
         n_threads = 1
     prev = None if n_threads is None else numba.get_num_threads()
@@ -461,8 +537,14 @@ def _relax(x, Lb, *, overlap_tol, max_iter, skin, dt0, dt_max, progress_every, n
             if float(np.max(disp)) > half_skin2:
                 rebuild()
             if progress_every and it % progress_every == 0:
-                log.info("packing N=%d it=%d max_overlap=%.3e d energy/N=%.3e dt=%.3f rebuilds=%d %.1f s",
-                         n, it, max_ov, energy / n, dt, rebuilds, time.perf_counter() - t_start)
+                now = time.perf_counter()
+                if now - t_last >= progress_interval:
+                    log.info("packing N=%d it=%d max_overlap=%.3e d (target %.1e d) energy/N=%.3e "
+                             "dt=%.3f rebuilds=%d elapsed %.0f s, ETA %s", n, it, max_ov, overlap_tol,
+                             energy / n, dt, rebuilds, now - t_start,
+                             _eta(eta_hist, it, max_ov, overlap_tol, now))
+                    t_last = now
+                eta_hist.append((it, max_ov, now))
     finally:
         if prev is not None:
             numba.set_num_threads(prev)
@@ -472,9 +554,10 @@ def _relax(x, Lb, *, overlap_tol, max_iter, skin, dt0, dt_max, progress_every, n
 
 
 def make_packing(L: float, d: float = params.D_PARTICLE, phi: float = params.PHI, seed: int = 0, *,
-                 overlap_tol: float = 2e-3, max_iter: int = 200_000, skin: float = 0.3,
+                 overlap_tol: float = OVERLAP_TOL, max_iter: int = 1_000_000, skin: float = 0.3,
                  dt0: float = 0.05, dt_max: float = 0.25, interior_margin: float = 2.0,
-                 progress_every: int = 1000, n_threads: int | None = None) -> xr.Dataset:
+                 progress_every: int = 100, progress_interval: float = 30.0,
+                 n_threads: int | None = None) -> xr.Dataset:
     """A random packing of monodisperse spheres filling the cube [−L/2, L/2)³ at solid fraction ``phi``.
 
     Parameters
@@ -489,7 +572,9 @@ def make_packing(L: float, d: float = params.D_PARTICLE, phi: float = params.PHI
     dt0, dt_max : initial and largest FIRE step [1, in units of sqrt(m/k)]
     interior_margin : the measured ``phi_measured`` is taken in the cube shrunk by this on every
         face [1, in units of d]
-    progress_every : log progress (``logging``, INFO) every this many iterations; 0: never [1]
+    progress_every : look at the clock every this many iterations; 0: never log progress [1]
+    progress_interval : log a progress line (``logging``, INFO; largest overlap, ETA) at most
+        this often [s]
     n_threads : Numba threads for the kernels [1]; default 1 below 50 000 particles (where the
         fork-join overhead of the parallel loops dominates: L = 20 d took 4.0 s on 1 thread,
         15.4 s on 2 on a loaded 2-core machine) and Numba's setting above. The result does not
@@ -500,7 +585,9 @@ def make_packing(L: float, d: float = params.D_PARTICLE, phi: float = params.PHI
     Dataset per docs/interfaces.md: ``position(particle, axis)`` [m], ``radius(particle)`` [m];
     attrs ``seed``, ``L``, ``d``, ``phi_target``, ``phi_measured`` (interior), ``phi_global`` (the
     whole periodic box, exact), ``max_overlap_over_d`` (all pairs, brute-force cell list),
-    ``box_lo``, ``box_hi`` [m], ``n_particles``, relaxation counters and ``wall_time`` [s].
+    ``box_lo``, ``box_hi`` [m], ``n_particles``, relaxation counters, ``wall_time`` [s], and the
+    structure of :func:`structure` in the periodic box: ``contact_number_z``, ``q6_global``,
+    ``q6_local_mean`` with their cutoffs ``contact_gap_over_d``, ``q6_cutoff_over_d``.
     """
     L, d, phi = _check_inputs(L, d, phi)
     seed = int(seed)
@@ -512,7 +599,7 @@ def make_packing(L: float, d: float = params.D_PARTICLE, phi: float = params.PHI
     log.info("packing: L = %.4g d, N = %d, phi = %.4f, seed = %d", Lb, n, phi, seed)
     x, info = _relax(x, Lb, overlap_tol=float(overlap_tol), max_iter=int(max_iter), skin=float(skin),
                      dt0=float(dt0), dt_max=float(dt_max), progress_every=int(progress_every),
-                     n_threads=n_threads)
+                     progress_interval=float(progress_interval), n_threads=n_threads)
     # independent check of the overlaps over all pairs (cell list with cutoff d)
     nc1 = _n_cells(Lb, 1.0)
     order, start = _cell_sort(x, Lb, nc1)
@@ -525,9 +612,11 @@ def make_packing(L: float, d: float = params.D_PARTICLE, phi: float = params.PHI
     m = float(interior_margin) * d
     phi_int = solid_fraction(pos, rad, (-a + m,) * 3, (a - m,) * 3)
     phi_glob = n * math.pi / 6.0 / Lb**3
+    st = structure(pos, L, d)
     wall = time.perf_counter() - t0
-    log.info("packing done: N = %d, phi interior = %.4f, max overlap = %.2e d, %d iterations, %.1f s",
-             n, phi_int, max_ov, info["iterations"], wall)
+    log.info("packing done: N = %d, phi interior = %.4f, max overlap = %.2e d, z = %.3f, Q6 = %.4f, "
+             "<q6> = %.4f, %d iterations, %.1f s", n, phi_int, max_ov, st["contact_number_z"],
+             st["q6_global"], st["q6_local_mean"], info["iterations"], wall)
     from .io import provenance_attrs
 
     attrs = provenance_attrs(
@@ -536,6 +625,8 @@ def make_packing(L: float, d: float = params.D_PARTICLE, phi: float = params.PHI
         phi_interior_margin=m, max_overlap_over_d=max_ov, box_lo=[-a] * 3, box_hi=[a] * 3,
         n_particles=n, relax_iterations=info["iterations"], relax_rebuilds=info["rebuilds"],
         overlap_tol=float(overlap_tol), wall_time=wall,
+        contact_number_z=st["contact_number_z"], contact_gap_over_d=CONTACT_GAP,
+        q6_global=st["q6_global"], q6_local_mean=st["q6_local_mean"], q6_cutoff_over_d=Q6_CUTOFF,
         method="uniform random centres in a periodic box of edge L, harmonic soft-sphere FIRE "
                "relaxation at fixed phi until max overlap < overlap_tol d, periodic box = cube",
     )
