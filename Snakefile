@@ -34,14 +34,14 @@ wildcard_constraints:
 
 
 # every file of the sweep is a target, so a deleted intermediate (one run, one cell) is re-made
+# (packings and cells only with rebuild_intermediates: a data release commits runs without them)
 rule all:
     default_target: True
     input:
-        list_packings(),
-        list_cells(),
+        list_intermediates(),
         list_runs(),
-        "results/retention.nc",
-        "results/kinematics.nc",
+        RESULTS + "/retention.nc",
+        RESULTS + "/kinematics.nc",
         list_figures(),
 
 
@@ -62,8 +62,8 @@ rule runs:
 
 rule products:
     input:
-        "results/retention.nc",
-        "results/kinematics.nc",
+        RESULTS + "/retention.nc",
+        RESULTS + "/kinematics.nc",
 
 
 rule figures:

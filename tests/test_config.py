@@ -28,14 +28,23 @@ def _walk(schema, path=""):
 def test_every_key_documented_and_bounded(key, sub):
     for field in ("description", "unit", "default", "type"):
         assert field in sub, f"{key} lacks {field}"
-    leaf = sub.get("items", sub) if sub["type"] == "array" else sub
-    if leaf.get("type") in ("number", "integer"):
-        assert {"minimum", "exclusiveMinimum"} & set(leaf), f"{key} lacks a lower bound"
-        assert {"maximum", "exclusiveMaximum"} & set(leaf), f"{key} lacks an upper bound"
-    if leaf.get("type") == "string":
-        assert "enum" in leaf, f"{key} is an open string"
-    if sub["type"] == "object":
+    types = sub["type"] if isinstance(sub["type"], list) else [sub["type"]]
+    leaves = [sub] if types[0] not in ("array", "object") else []
+    if "array" in types:
+        leaves.append(sub["items"])
+    if "object" in types and isinstance(sub.get("additionalProperties"), dict):
+        # a mapping of closed keys (propertyNames) to arrays, e.g. k_c per geometry
+        assert "enum" in sub["propertyNames"], f"{key} accepts any key"
+        leaves.append(sub["additionalProperties"]["items"])
+    elif "object" in types:
         assert sub.get("additionalProperties") is False, f"{key} accepts unknown keys"
+    for leaf in leaves:
+        if leaf.get("type") in ("number", "integer"):
+            assert {"minimum", "exclusiveMinimum"} & set(leaf), f"{key} lacks a lower bound"
+            assert {"maximum", "exclusiveMaximum"} & set(leaf), f"{key} lacks an upper bound"
+        if leaf.get("type") == "string":
+            # a closed set, or a path whose characters are constrained
+            assert "enum" in leaf or "pattern" in leaf, f"{key} is an open string"
 
 
 def test_schema_closed_at_top_level():
@@ -57,10 +66,49 @@ def test_shipped_configs_validate(path):
 
 
 def test_paper_config_is_the_full_study():
+    """The paper's 27 runs exactly: its k_c per geometry, L = 100 d, seed 1, 0.25 s."""
     cfg = load(ROOT / "config/paper.yaml")
-    assert len(cfg["geometries"]) == 6 and len(cfg["k_c"]) == 11
-    assert cfg["L_over_d"] == 100
+    cases = tconfig.kc_cases(cfg)
+    assert len(cases) == 27
+    by_geometry = {g: [k for gg, k in cases if gg == g] for g in cfg["geometries"]}
+    assert by_geometry["schwarz_p"] == [0, 10, 20, 25, 35, 37, 38, 39, 40, 45]
+    assert by_geometry["gyroid"] == [0, 20, 25, 30, 35, 37, 38, 39, 45]
+    for g in ("diamond", "iwp", "frd", "i2y"):
+        assert by_geometry[g] == [0, 35]
+    assert cfg["L_over_d"] == 100 and cfg["seeds"] == [1]
     assert run_settings(cfg)["duration"] == pytest.approx(0.25)
+    assert run_settings(cfg)["sample_interval"] == pytest.approx(0.005)
+
+
+def test_kc_per_geometry():
+    cfg = validate({"geometries": ["schwarz_p", "gyroid"], "k_c": {"gyroid": [35, 0], "schwarz_p": [38]},
+                    "figures": {"detail_k_c": [38]}})
+    # geometries in config order, each geometry's k_c in its own list's order
+    assert tconfig.kc_cases(cfg) == [("schwarz_p", 38.0), ("gyroid", 35.0), ("gyroid", 0.0)]
+    assert tconfig.kc_values(cfg) == [0.0, 35.0, 38.0]
+    one = validate({"geometries": ["schwarz_p", "gyroid"], "k_c": [0, 35]})
+    assert tconfig.kc_cases(one) == [("schwarz_p", 0.0), ("schwarz_p", 35.0), ("gyroid", 0.0), ("gyroid", 35.0)]
+
+
+@pytest.mark.parametrize("k_c,needle", [
+    ({"schwarz_p": [0]}, "no list for geometry 'gyroid'"),
+    ({"schwarz_p": [0], "gyroid": [0], "diamond": [0]}, "'k_c.diamond': geometry 'diamond' is not in geometries"),
+    ({"schwarz_p": [0, 300], "gyroid": [0]}, "'k_c.schwarz_p[1]'"),
+    ({"schwarz_p": [], "gyroid": [0]}, "'k_c.schwarz_p'"),
+    ({"schwarz_p": [0], "cube": [0]}, "'k_c'"),
+    ({"schwarz_p": [1, 1.0000000001], "gyroid": [0]}, "'k_c.schwarz_p': values"),
+    ({"schwarz_p": [0], "gyroid": "35"}, "'k_c.gyroid'"),
+])
+def test_kc_per_geometry_rejected(k_c, needle):
+    with pytest.raises(ConfigError, match=None) as err:
+        validate({"geometries": ["schwarz_p", "gyroid"], "k_c": k_c})
+    assert needle in str(err.value), str(err.value)
+
+
+def test_detail_kc_must_be_in_some_list():
+    with pytest.raises(ConfigError, match="figures.detail_k_c"):
+        validate({"geometries": ["schwarz_p", "gyroid"], "k_c": {"schwarz_p": [0], "gyroid": [35]},
+                  "figures": {"detail_k_c": [20]}})
 
 
 def test_t_star_units_convert():

@@ -83,13 +83,28 @@ def _check_consistency(cfg: dict) -> None:
             raise ConfigError(
                 f"config key 'snapshots_t_star[{i}]': t* = {ts} is after the end of the run (t* = {t_end_star:.4g})"
             )
-    for key, sweep in (("detail_geometries", "geometries"), ("detail_k_c", "k_c")):
+    kc = cfg["k_c"]
+    if isinstance(kc, dict):
+        for g in kc:
+            if g not in cfg["geometries"]:
+                raise ConfigError(f"config key 'k_c.{g}': geometry {g!r} is not in geometries {cfg['geometries']}")
+        for g in cfg["geometries"]:
+            if g not in kc:
+                raise ConfigError(f"config key 'k_c': no list for geometry {g!r} (k_c is a per-geometry mapping "
+                                  f"with entries {sorted(kc)}; give every geometry of geometries a list)")
+        lists = {f"k_c.{g}": kc[g] for g in cfg["geometries"]}
+    else:
+        lists = {"k_c": kc}
+    for key, values in lists.items():
+        labels = [kc_label(k) for k in values]
+        if len(set(labels)) != len(labels):
+            raise ConfigError(f"config key {key!r}: values {values} are not distinct at the precision of file names")
+    allowed = {"detail_geometries": list(cfg["geometries"]), "detail_k_c": kc_values(cfg)}
+    for key, values in allowed.items():
         for i, v in enumerate(cfg["figures"][key]):
-            if v not in cfg[sweep]:
-                raise ConfigError(f"config key 'figures.{key}[{i}]': {v!r} is not in {sweep} {cfg[sweep]}")
-    labels = [kc_label(k) for k in cfg["k_c"]]
-    if len(set(labels)) != len(labels):
-        raise ConfigError(f"config key 'k_c': values {cfg['k_c']} are not distinct at the precision of file names")
+            if v not in values:
+                sweep = "geometries" if key == "detail_geometries" else "k_c"
+                raise ConfigError(f"config key 'figures.{key}[{i}]': {v!r} is not in {sweep} {values}")
     if cfg["shell"]["thickness_over_d"] >= cfg["L_over_d"] / 2:
         raise ConfigError("config key 'shell.thickness_over_d': the shell must be thinner than half the cell")
 
@@ -116,6 +131,18 @@ def load(path: str | Path, schema: dict | str | Path | None = None) -> dict:
     with open(path) as fh:
         cfg = yaml.safe_load(fh) or {}
     return validate(cfg, schema)
+
+
+def kc_cases(cfg: dict) -> list[tuple[str, float]]:
+    """The sweep's (geometry, k_c [kJ m-3]) pairs, geometries in config order, each geometry's
+    k_c in its list's order: ``k_c`` is one list for all geometries or a per-geometry mapping."""
+    kc = cfg["k_c"]
+    return [(g, float(k)) for g in cfg["geometries"] for k in (kc[g] if isinstance(kc, dict) else kc)]
+
+
+def kc_values(cfg: dict) -> list[float]:
+    """Every k_c [kJ m-3] of the sweep (any geometry), ascending."""
+    return sorted({k for _, k in kc_cases(cfg)})
 
 
 def kc_label(k_c_kj: float) -> str:

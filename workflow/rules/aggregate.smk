@@ -5,7 +5,7 @@ rule aggregate_retention:
     input:
         runs=list_runs(),
     output:
-        "results/retention.nc",
+        RESULTS + "/retention.nc",
     params:
         geometries=GEOMETRIES,
     log:
@@ -26,7 +26,7 @@ rule aggregate_kinematics:
     input:
         runs=list_runs(),
     output:
-        "results/kinematics.nc",
+        RESULTS + "/kinematics.nc",
     params:
         geometries=GEOMETRIES,
     log:

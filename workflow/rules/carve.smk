@@ -3,9 +3,9 @@
 
 rule carve:
     input:
-        packing="results/packings/L{L}_seed{seed}.nc",
+        packing=RESULTS + "/packings/L{L}_seed{seed}.nc",
     output:
-        "results/cells/{geometry}_L{L}_seed{seed}_{shell}.nc",
+        RESULTS + "/cells/{geometry}_L{L}_seed{seed}_{shell}.nc",
     params:
         geometry="{geometry}",
         rule="{shell}",

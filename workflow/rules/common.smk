@@ -5,11 +5,14 @@ import math
 import re
 from pathlib import Path
 
-from tpmsflow.config import kc_label, run_settings
+from tpmsflow.config import kc_cases, kc_label, run_settings
 from tpmsflow import speed_vs_error as sve
 
+RESULTS = config["results_dir"].rstrip("/")
 GEOMETRIES = list(config["geometries"])
-KC_KJ = {kc_label(k): float(k) for k in config["k_c"]}
+# the sweep's (geometry, k_c label) pairs: one k_c list for all geometries or one per geometry
+CASES = [(g, kc_label(k)) for g, k in kc_cases(config)]
+KC_KJ = {kc_label(k): float(k) for _, k in sorted(kc_cases(config), key=lambda c: c[1])}
 L_LABEL = kc_label(config["L_over_d"])
 SEEDS = [str(s) for s in config["seeds"]]
 SHELL_RULE = config["shell"]["rule"]
@@ -47,12 +50,12 @@ def detail_kc_labels():
 
 
 def list_packings():
-    return expand("results/packings/L{L}_seed{seed}.nc", L=L_LABEL, seed=SEEDS)
+    return expand(RESULTS + "/packings/L{L}_seed{seed}.nc", L=L_LABEL, seed=SEEDS)
 
 
 def list_cells():
     return expand(
-        "results/cells/{geometry}_L{L}_seed{seed}_{shell}.nc",
+        RESULTS + "/cells/{geometry}_L{L}_seed{seed}_{shell}.nc",
         geometry=GEOMETRIES,
         L=L_LABEL,
         seed=SEEDS,
@@ -61,41 +64,47 @@ def list_cells():
 
 
 def list_runs():
-    return expand(
-        "results/runs/{geometry}_kc{kc}_L{L}_seed{seed}.nc",
-        geometry=GEOMETRIES,
-        kc=list(KC_KJ),
-        L=L_LABEL,
-        seed=SEEDS,
-    )
+    return [
+        f"{RESULTS}/runs/{geometry}_kc{kc}_L{L_LABEL}_seed{seed}.nc"
+        for geometry, kc in CASES
+        for seed in SEEDS
+    ]
+
+
+def list_intermediates():
+    """Packings and cells as targets of `all` (config rebuild_intermediates), so a deleted one
+    is re-made; a data release that commits its runs without them sets it false."""
+    if not config["rebuild_intermediates"]:
+        return []
+    return list_packings() + list_cells()
 
 
 def list_figures():
     per_geometry = expand(
-        "results/figures/retention_vs_time_{geometry}.{ext}",
+        RESULTS + "/figures/retention_vs_time_{geometry}.{ext}",
         geometry=GEOMETRIES,
         ext=["png", "pdf"],
     )
     per_kc = expand(
-        "results/figures/retention_by_geometry_kc{kc}.{ext}",
+        RESULTS + "/figures/retention_by_geometry_kc{kc}.{ext}",
         kc=list(KC_KJ),
         ext=["png", "pdf"],
     )
-    overview = expand("results/figures/retention_vs_kc.{ext}", ext=["png", "pdf"])
-    per_run = expand(
-        "results/figures/{kind}_{geometry}_kc{kc}.{ext}",
-        kind=["kinematics", "contact_histograms"],
-        geometry=detail_geometries(),
-        kc=detail_kc_labels(),
-        ext=["png", "pdf"],
-    )
+    overview = expand(RESULTS + "/figures/retention_vs_kc.{ext}", ext=["png", "pdf"])
+    per_run = [
+        f"{RESULTS}/figures/{kind}_{geometry}_kc{kc}.{ext}"
+        for geometry, kc in CASES
+        if geometry in detail_geometries() and kc in detail_kc_labels()
+        for kind in ("kinematics", "contact_histograms")
+        for ext in ("png", "pdf")
+    ]
     return per_geometry + per_kc + overview + per_run
 
 
 def get_cell(wildcards):
     """The carved cell a discharge run starts from."""
     return expand(
-        "results/cells/{geometry}_L{L}_seed{seed}_{shell}.nc",
+        RESULTS + "/cells/{geometry}_L{L}_seed{seed}_{shell}.nc",
         geometry=wildcards.geometry,
         L=wildcards.L,
         seed=wildcards.seed,
@@ -195,7 +204,7 @@ def estimate_memory_mb(wildcards):
 
 def sve_cell(wildcards):
     cfg = SVE_CONFIGS[wildcards.setting]
-    return "results/cells/{}_L{}_seed{}_{}.nc".format(
+    return (RESULTS + "/cells/{}_L{}_seed{}_{}.nc").format(
         wildcards.geometry,
         kc_label(cfg["L_over_d"]),
         wildcards.seed,

@@ -5,14 +5,14 @@ rule discharge:
     input:
         cell=get_cell,
     output:
-        "results/runs/{geometry}_kc{kc}_L{L}_seed{seed}.nc",
+        RESULTS + "/runs/{geometry}_kc{kc}_L{L}_seed{seed}.nc",
     params:
         k_c=get_kc_si,
         settings=get_run_settings,
         run_config=get_run_config,
-        checkpoint="results/checkpoints/{geometry}_kc{kc}_L{L}_seed{seed}.npz",
+        checkpoint=RESULTS + "/checkpoints/{geometry}_kc{kc}_L{L}_seed{seed}.npz",
         checkpoint_interval=config["run"]["checkpoint_interval"],
-        dump_dir="results/dumps/{geometry}_kc{kc}_L{L}_seed{seed}",
+        dump_dir=RESULTS + "/dumps/{geometry}_kc{kc}_L{L}_seed{seed}",
     log:
         "logs/discharge/{geometry}_kc{kc}_L{L}_seed{seed}.log",
     benchmark:

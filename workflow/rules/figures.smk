@@ -3,11 +3,11 @@
 
 rule figure_retention_vs_time:
     input:
-        data="results/retention.nc",
+        data=RESULTS + "/retention.nc",
         rc=MATPLOTLIBRC,
     output:
-        png="results/figures/retention_vs_time_{geometry}.png",
-        pdf="results/figures/retention_vs_time_{geometry}.pdf",
+        png=RESULTS + "/figures/retention_vs_time_{geometry}.png",
+        pdf=RESULTS + "/figures/retention_vs_time_{geometry}.pdf",
     params:
         geometry="{geometry}",
     log:
@@ -26,11 +26,11 @@ rule figure_retention_vs_time:
 
 rule figure_retention_by_geometry:
     input:
-        data="results/retention.nc",
+        data=RESULTS + "/retention.nc",
         rc=MATPLOTLIBRC,
     output:
-        png="results/figures/retention_by_geometry_kc{kc}.png",
-        pdf="results/figures/retention_by_geometry_kc{kc}.pdf",
+        png=RESULTS + "/figures/retention_by_geometry_kc{kc}.png",
+        pdf=RESULTS + "/figures/retention_by_geometry_kc{kc}.pdf",
     params:
         k_c=get_kc_si,
     log:
@@ -49,11 +49,11 @@ rule figure_retention_by_geometry:
 
 rule figure_retention_vs_kc:
     input:
-        data="results/retention.nc",
+        data=RESULTS + "/retention.nc",
         rc=MATPLOTLIBRC,
     output:
-        png="results/figures/retention_vs_kc.png",
-        pdf="results/figures/retention_vs_kc.pdf",
+        png=RESULTS + "/figures/retention_vs_kc.png",
+        pdf=RESULTS + "/figures/retention_vs_kc.pdf",
     log:
         "logs/figures/retention_vs_kc.log",
     benchmark:
@@ -70,11 +70,11 @@ rule figure_retention_vs_kc:
 
 rule figure_kinematics:
     input:
-        data="results/kinematics.nc",
+        data=RESULTS + "/kinematics.nc",
         rc=MATPLOTLIBRC,
     output:
-        png="results/figures/kinematics_{geometry}_kc{kc}.png",
-        pdf="results/figures/kinematics_{geometry}_kc{kc}.pdf",
+        png=RESULTS + "/figures/kinematics_{geometry}_kc{kc}.png",
+        pdf=RESULTS + "/figures/kinematics_{geometry}_kc{kc}.pdf",
     params:
         geometry="{geometry}",
         k_c=get_kc_si,
@@ -94,11 +94,11 @@ rule figure_kinematics:
 
 rule figure_contact_histograms:
     input:
-        data="results/kinematics.nc",
+        data=RESULTS + "/kinematics.nc",
         rc=MATPLOTLIBRC,
     output:
-        png="results/figures/contact_histograms_{geometry}_kc{kc}.png",
-        pdf="results/figures/contact_histograms_{geometry}_kc{kc}.pdf",
+        png=RESULTS + "/figures/contact_histograms_{geometry}_kc{kc}.png",
+        pdf=RESULTS + "/figures/contact_histograms_{geometry}_kc{kc}.pdf",
     params:
         geometry="{geometry}",
         k_c=get_kc_si,

@@ -7,14 +7,14 @@ rule sve_discharge:
     input:
         cell=sve_cell,
     output:
-        "results/speed_vs_error/runs/{setting}/{geometry}_kc{kc}_seed{seed}.nc",
+        RESULTS + "/speed_vs_error/runs/{setting}/{geometry}_kc{kc}_seed{seed}.nc",
     params:
         k_c=lambda w: float(w.kc) * 1e3,
         settings=sve_settings,
         run_config=sve_run_config,
-        checkpoint="results/checkpoints/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}.npz",
+        checkpoint=RESULTS + "/checkpoints/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}.npz",
         checkpoint_interval=config["run"]["checkpoint_interval"],
-        dump_dir="results/dumps/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}",
+        dump_dir=RESULTS + "/dumps/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}",
     log:
         "logs/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}.log",
     benchmark:
@@ -33,10 +33,10 @@ rule speed_vs_error:
     input:
         runs=list(SVE.run_files().values()),
     output:
-        nc="results/speed_vs_error.nc",
-        md="results/speed_vs_error.md",
-        png="results/speed_vs_error.png",
-        pdf="results/speed_vs_error.pdf",
+        nc=RESULTS + "/speed_vs_error.nc",
+        md=RESULTS + "/speed_vs_error.md",
+        png=RESULTS + "/speed_vs_error.png",
+        pdf=RESULTS + "/speed_vs_error.pdf",
     params:
         config={k: v for k, v in config.items()},
     log:

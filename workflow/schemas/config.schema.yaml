@@ -18,16 +18,46 @@ properties:
       enum: [schwarz_p, gyroid, diamond, iwp, frd, i2y]
     default: [schwarz_p, gyroid]
   k_c:
-    description: SJKR cohesion energy densities of the sweep (converted to J m-3 for the engine)
+    description: >-
+      SJKR cohesion energy densities of the sweep (converted to J m-3 for the engine): one list
+      for every geometry, or a mapping from geometry to its own list (every geometry of
+      `geometries` needs an entry, e.g. {schwarz_p: [0, 38, 39], gyroid: [0, 35]})
     unit: kJ m-3
-    type: array
+    type: [array, object]
     minItems: 1
     uniqueItems: true
     items:
       type: number
       minimum: 0
       maximum: 200
+    minProperties: 1
+    propertyNames:
+      enum: [schwarz_p, gyroid, diamond, iwp, frd, i2y]
+    additionalProperties:
+      type: array
+      minItems: 1
+      uniqueItems: true
+      items:
+        type: number
+        minimum: 0
+        maximum: 200
     default: [0, 35]
+  results_dir:
+    description: >-
+      folder of the sweep's files (packings, cells, runs, checkpoints, retention.nc,
+      kinematics.nc, figures), relative to the working directory
+    unit: "-"
+    type: string
+    pattern: "^[^{}*?]+$"
+    default: results
+  rebuild_intermediates:
+    description: >-
+      make the packings and cells targets of the default rule, so a deleted one is re-made;
+      false for a data release that commits its runs without them (config/paper.yaml): the
+      missing runs are still made, from a packing and cell made on demand
+    unit: "-"
+    type: boolean
+    default: true
   L_over_d:
     description: cube edge L in particle diameters (the paper uses 100)
     unit: "1"
