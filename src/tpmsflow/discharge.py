@@ -423,6 +423,7 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
         shell_thickness=float(cell.attrs.get("shell_thickness", np.nan)),
         side=str(cell.attrs.get("side", "")),
         hostname=os.uname().nodename,
+        cpu=io.cpu_model(),
     )
     ds.attrs["resumed_from_checkpoint"] = int(resumed is not None)
     ckpt.remove()

@@ -32,6 +32,25 @@ def git_revision() -> str:
         return "unknown"
 
 
+def cpu_model() -> str:
+    """The processor's model name and the cores this process may use (Linux), e.g.
+    ``AMD EPYC (2 cores)``; ``unknown`` where /proc/cpuinfo cannot be read."""
+    name = "unknown"
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    name = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 0
+    return f"{name} ({cores} cores)"
+
+
 def provenance_attrs(title: str, **extra) -> dict:
     """Global CF attributes: Conventions, title, source (version + git revision), history, references."""
     import numba

@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from . import params  # noqa: E402
+from . import paper, params  # noqa: E402
 
 GEOMETRY_LABELS = {
     "schwarz_p": "Schwarz-P", "gyroid": "Gyroid", "diamond": "Diamond",
@@ -42,12 +42,41 @@ def _band(ax, x, mean, std, **kw):
     return line
 
 
+def _is_paper_scale(ds: xr.Dataset) -> bool:
+    """The paper's published values are drawn only beside runs at its cell size, L = 100 d."""
+    return abs(float(ds["L"]) / float(ds["d"]) - paper.L_OVER_D) < 0.5
+
+
+def _arrest_t_star(ds: xr.Dataset, **sel) -> float:
+    """Earliest early-stop time t* over the seeds of one case (NaN: none arrested)."""
+    if "arrested_t_star" not in ds:
+        return float("nan")
+    v = ds["arrested_t_star"].sel(**sel).values
+    v = v[np.isfinite(v)]
+    return float(v.min()) if v.size else float("nan")
+
+
 def _retention_panels(ds: xr.Dataset, curves, title: str) -> Figure:
+    """``curves``: (legend text, mean, std, arrest t* or NaN, paper's statement or None)."""
     fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.8), constrained_layout=True)
     x = ds["t_star"].values
-    for text, mean, std in curves:
+    t_end = float(x[-1])
+    marked = set()
+    for text, mean, std, t_arr, stated in curves:
         for ax in axes:
-            _band(ax, x, mean, std, label=text)
+            line = _band(ax, x, mean, std, label=text)
+            c = line.get_color()
+            if np.isfinite(t_arr):
+                y = float(np.interp(t_arr, x, mean))
+                ax.plot([t_arr], [y], marker="|", ms=12, mew=2, color=c,
+                        label=None if "arrest" in marked or ax is axes[1] else "early stop (arrested)")
+                marked.add("arrest")
+            if stated is not None:
+                op, v = stated
+                mk = {"=": "*", ">": "^", "<": "v"}[op]
+                ax.plot([t_end], [v], marker=mk, ms=9, ls="none", mfc="none", mec=c, clip_on=False,
+                        label=None if "paper" in marked or ax is axes[1] else "paper's text (L = 100 d)")
+                marked.add("paper")
     floor = 0.5 / max(float(np.nanmax(ds["n_powder_initial"].values)), 1.0)
     axes[1].set_yscale("log", nonpositive="mask")
     axes[1].set_ylim(floor, 1.5)
@@ -62,38 +91,74 @@ def _retention_panels(ds: xr.Dataset, curves, title: str) -> Figure:
     return fig
 
 
+def _has_run(da: xr.DataArray) -> bool:
+    return bool(np.any(np.isfinite(da.values)))
+
+
 def plot_retention_vs_time(ds: xr.Dataset, geometry: str) -> Figure:
-    """Paper Fig. 5: retention vs t* in one geometry, one curve per k_c (band: spread over seeds)."""
+    """Paper Fig. 5: retention vs t* in one geometry, one curve per k_c (band: spread over seeds);
+    early stops and, at L = 100 d, the paper's stated final retentions marked."""
     g = ds.sel(geometry=geometry)
-    curves = [(kc_kj(k), g["retention_mean"].sel(k_c=k).values, g["retention_std"].sel(k_c=k).values)
-              for k in g["k_c"].values]
+    at_scale = _is_paper_scale(ds)
+    curves = [(kc_kj(k), g["retention_mean"].sel(k_c=k).values, g["retention_std"].sel(k_c=k).values,
+               _arrest_t_star(g, k_c=k), paper.stated_final(geometry, k / 1e3) if at_scale else None)
+              for k in g["k_c"].values if _has_run(g["retention_mean"].sel(k_c=k))]
     return _retention_panels(ds, curves, f"{GEOMETRY_LABELS.get(geometry, geometry)}: retention vs time")
 
 
 def plot_retention_by_geometry(ds: xr.Dataset, k_c: float) -> Figure:
     """Paper Fig. 6a/6b: retention vs t* at one k_c [J m-3], one curve per geometry."""
     g = ds.sel(k_c=k_c)
+    at_scale = _is_paper_scale(ds)
     curves = [(GEOMETRY_LABELS.get(str(n), str(n)), g["retention_mean"].sel(geometry=n).values,
-               g["retention_std"].sel(geometry=n).values) for n in g["geometry"].values]
+               g["retention_std"].sel(geometry=n).values, _arrest_t_star(g, geometry=n),
+               paper.stated_final(str(n), k_c / 1e3) if at_scale else None)
+              for n in g["geometry"].values if _has_run(g["retention_mean"].sel(geometry=n))]
     return _retention_panels(ds, curves, f"retention by geometry, {kc_kj(k_c)}")
 
 
 def plot_retention_vs_kc(ds: xr.Dataset) -> Figure:
-    """Paper Fig. 6c: final retention vs k_c, one line per geometry, log y, error bars = seed spread."""
-    fig, ax = plt.subplots(figsize=(5.5, 4.0), constrained_layout=True)
-    kc = ds["k_c"].values / 1e3
+    """Paper Fig. 6c: final retention vs k_c, one line per geometry, log y, error bars = seed spread.
+
+    Filled markers: runs that drained to the end; open markers: runs stopped early as arrested
+    (any seed). At L = 100 d the paper's stated values are drawn as stars (a value), triangles
+    (a bound: above / below)."""
+    fig, ax = plt.subplots(figsize=(6.0, 4.4), constrained_layout=True)
+    kc_all = ds["k_c"].values
+    at_scale = _is_paper_scale(ds)
+    marked = set()
     for n in ds["geometry"].values:
         mean = ds["final_retention_mean"].sel(geometry=n).values
         std = ds["final_retention_std"].sel(geometry=n).values
-        yerr = np.where(np.isfinite(std), std, 0.0)
-        ax.errorbar(kc, mean, yerr=yerr, marker="o", capsize=3, label=GEOMETRY_LABELS.get(str(n), str(n)))
+        ok = np.isfinite(mean)
+        if not ok.any():
+            continue
+        kc = kc_all[ok] / 1e3
+        yerr = np.where(np.isfinite(std[ok]), std[ok], 0.0)
+        eb = ax.errorbar(kc, mean[ok], yerr=yerr, marker="o", capsize=3, label=GEOMETRY_LABELS.get(str(n), str(n)))
+        c = eb[0].get_color()
+        arr = np.array([np.isfinite(_arrest_t_star(ds, geometry=n, k_c=k)) for k in kc_all[ok]])
+        if arr.any():
+            ax.plot(kc[arr], mean[ok][arr], "o", ms=9, mfc="white", mec=c, zorder=3,
+                    label=None if "arrest" in marked else "arrested (early stop)")
+            marked.add("arrest")
+        if at_scale:
+            for k in kc_all / 1e3:
+                stated = paper.stated_final(str(n), k)
+                if stated is None:
+                    continue
+                mk = {"=": "*", ">": "^", "<": "v"}[stated[0]]
+                ax.plot([k], [stated[1]], mk, ms=10, mfc="none", mec=c, mew=1.2,
+                        label=None if "paper" in marked else "paper's text (L = 100 d)")
+                marked.add("paper")
     floor = 0.5 / max(float(np.nanmax(ds["n_powder_initial"].values)), 1.0)
     ax.set_yscale("log", nonpositive="mask")
     ax.set_ylim(floor, 1.5)
     ax.set_xlabel("$k_c$ [kJ m$^{-3}$]")
     ax.set_ylabel(label(ds["final_retention"]))
     t_end = float(ds["t_star"].values[-1])
-    ax.set_title(f"final retention at $t^*$ = {t_end:.3g}")
+    L = float(ds["L"]) / float(ds["d"])
+    ax.set_title(f"final retention at $t^*$ = {t_end:.3g}, L = {L:g} d")
     ax.legend(fontsize="small")
     return fig
 

@@ -3,7 +3,7 @@
 
 rule aggregate_retention:
     input:
-        runs=list_runs(),
+        runs=list_aggregated_runs(),
     output:
         RESULTS + "/retention.nc",
     params:
@@ -24,7 +24,7 @@ rule aggregate_retention:
 
 rule aggregate_kinematics:
     input:
-        runs=list_runs(),
+        runs=list_aggregated_runs(),
     output:
         RESULTS + "/kinematics.nc",
     params:

@@ -5,6 +5,8 @@ import math
 import re
 from pathlib import Path
 
+from snakemake.exceptions import WorkflowError
+
 from tpmsflow.config import kc_cases, kc_label, run_settings
 from tpmsflow import speed_vs_error as sve
 
@@ -71,6 +73,29 @@ def list_runs():
     ]
 
 
+def list_aggregated_runs():
+    """The runs the aggregates and figures are made from: every run of the sweep, or with
+    aggregate_existing_runs only those whose files exist (a partial data release)."""
+    runs = list_runs()
+    if config["aggregate_existing_runs"]:
+        runs = [r for r in runs if Path(r).exists()]
+        if not runs:
+            raise WorkflowError(
+                f"aggregate_existing_runs: no run file exists yet under {RESULTS}/runs/"
+            )
+    return runs
+
+
+def aggregated_cases():
+    """(geometry, k_c label) pairs with at least one aggregated run."""
+    runs = set(list_aggregated_runs())
+    return [
+        (g, kc)
+        for g, kc in CASES
+        if any(f"{RESULTS}/runs/{g}_kc{kc}_L{L_LABEL}_seed{s}.nc" in runs for s in SEEDS)
+    ]
+
+
 def list_intermediates():
     """Packings and cells as targets of `all` (config rebuild_intermediates), so a deleted one
     is re-made; a data release that commits its runs without them sets it false."""
@@ -80,20 +105,23 @@ def list_intermediates():
 
 
 def list_figures():
+    cases = aggregated_cases()
+    geometries = [g for g in GEOMETRIES if any(c[0] == g for c in cases)]
+    kcs = [k for k in KC_KJ if any(c[1] == k for c in cases)]
     per_geometry = expand(
         RESULTS + "/figures/retention_vs_time_{geometry}.{ext}",
-        geometry=GEOMETRIES,
+        geometry=geometries,
         ext=["png", "pdf"],
     )
     per_kc = expand(
         RESULTS + "/figures/retention_by_geometry_kc{kc}.{ext}",
-        kc=list(KC_KJ),
+        kc=kcs,
         ext=["png", "pdf"],
     )
     overview = expand(RESULTS + "/figures/retention_vs_kc.{ext}", ext=["png", "pdf"])
     per_run = [
         f"{RESULTS}/figures/{kind}_{geometry}_kc{kc}.{ext}"
-        for geometry, kc in CASES
+        for geometry, kc in cases
         if geometry in detail_geometries() and kc in detail_kc_labels()
         for kind in ("kinematics", "contact_histograms")
         for ext in ("png", "pdf")

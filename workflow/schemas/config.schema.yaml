@@ -58,6 +58,14 @@ properties:
     unit: "-"
     type: boolean
     default: true
+  aggregate_existing_runs:
+    description: >-
+      make retention.nc, kinematics.nc and the figures from the runs whose files exist (a
+      partial data release: `snakemake products figures --config aggregate_existing_runs=true`);
+      false: every run of the sweep is an input, and a missing one is made first
+    unit: "-"
+    type: boolean
+    default: false
   L_over_d:
     description: cube edge L in particle diameters (the paper uses 100)
     unit: "1"
