@@ -213,3 +213,49 @@ def test_figures_render(run_files, tmp_path):
         assert fig.axes and all(ax.get_xlabel() for ax in fig.axes if ax.get_visible() and ax.get_label() != "<colorbar>")
         plotting.save(fig, tmp_path / f"f{i}.png")
         assert (tmp_path / f"f{i}.png").stat().st_size > 1000
+
+
+def _legend_texts(fig):
+    return [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+
+
+@pytest.fixture(scope="module")
+def holey_files(tmp_path_factory):
+    """A per-geometry k_c list: Schwarz-P at 0 and 35 kJ m-3, Gyroid at 0 only."""
+    root = tmp_path_factory.mktemp("holey")
+    paths = []
+    for g, k in (("schwarz_p", 0.0), ("schwarz_p", 35.0), ("gyroid", 0.0)):
+        p = root / f"{g}_kc{k:g}.nc"
+        fake_run(g, k, 1).to_netcdf(p)
+        paths.append(p)
+    return paths
+
+
+def test_aggregate_per_geometry_lists_leave_holes(holey_files):
+    ds = aggregate.aggregate_retention(holey_files, geometries=["schwarz_p", "gyroid"])
+    assert ds.sizes["k_c"] == 2 and ds.sizes["geometry"] == 2
+    assert np.all(np.isnan(ds["retention"].sel(geometry="gyroid", k_c=35e3)))
+    assert np.isnan(float(ds["final_retention_mean"].sel(geometry="gyroid", k_c=35e3)))
+    assert float(ds["final_retention_mean"].sel(geometry="schwarz_p", k_c=35e3)) == pytest.approx(0.4, abs=0.01)
+    # the figures draw the cases that were run, and only those
+    fig = plotting.plot_retention_vs_time(ds, "gyroid")
+    assert [t for t in _legend_texts(fig) if t.startswith("$k_c$")] == [plotting.kc_kj(0.0)]
+    fig = plotting.plot_retention_by_geometry(ds, 35e3)
+    assert "Gyroid" not in _legend_texts(fig) and "Schwarz-P" in _legend_texts(fig)
+    kin = aggregate.aggregate_kinematics(holey_files)
+    plotting.plot_kinematics(kin, "schwarz_p", 35e3)
+
+
+def test_figures_mark_arrested_runs_and_paper_values_only_at_paper_scale(run_files):
+    ds = aggregate.aggregate_retention(run_files)
+    # the fake k_c = 35 runs arrest with 40 % inside; the k_c = 0 ones empty the cell (drained)
+    assert np.isfinite(plotting._arrest_t_star(ds, geometry="gyroid", k_c=35e3))
+    assert np.isnan(plotting._arrest_t_star(ds, geometry="gyroid", k_c=0.0))
+    texts = _legend_texts(plotting.plot_retention_vs_kc(ds))
+    assert "arrested (early stop)" in texts
+    assert not any("paper" in t for t in texts)  # L = 12 d: not the paper's cell
+    at_100 = ds.assign_coords(L=100 * float(ds["d"]))
+    texts = _legend_texts(plotting.plot_retention_vs_kc(at_100))
+    assert "paper's text (L = 100 d)" in texts
+    texts = _legend_texts(plotting.plot_retention_vs_time(at_100, "gyroid"))
+    assert "paper's text (L = 100 d)" in texts and "early stop (arrested)" in texts

@@ -283,6 +283,7 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
     import numba
 
     wall0 = _time.perf_counter()
+    revision = io.git_revision()  # the code the run starts with (the tree may change while it runs)
     d, L, dt = settings["d"], settings["L"], settings["dt"]
     T = params.time_scale(L)
     weight = params.particle_weight(d, settings["density"])
@@ -406,7 +407,8 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
     ds.attrs = io.provenance_attrs(
         f"tpmsflow discharge run: {cell.attrs.get('geometry', '?')}, k_c = {k_c:g} J m-3",
         package_version=__version__,
-        git_revision=io.git_revision(),
+        git_revision=revision,
+        source=f"tpmsflow {__version__} (git {revision}); numba {numba.__version__}; numpy {np.__version__}",
         numba_version=numba.__version__,
         numpy_version=np.__version__,
         n_threads=int(settings["threads"]),

@@ -29,14 +29,22 @@ from .discharge import run_discharge
 log = logging.getLogger("packing_study")
 
 
-def run_case(cfg: dict, geometry: str, k_c_kj: float, seed: int, tol: float, threads: int = 1) -> dict:
-    """One row: packing at ``tol`` [d], structure, cell, discharge at ``k_c_kj`` [kJ m-3]."""
+def make_packing(cfg: dict, seed: int, tol: float, threads: int = 1):
+    """The packing of one row (L, d, φ from ``cfg``) and its wall time [s]."""
     d = float(cfg["particle"]["diameter"])
-    L = float(cfg["L_over_d"]) * d
     t0 = time.perf_counter()
-    pk = packing.make_packing(L, d, cfg["particle"]["phi"], seed, overlap_tol=tol, n_threads=threads,
-                              progress_every=0)
-    t_pack = time.perf_counter() - t0
+    pk = packing.make_packing(float(cfg["L_over_d"]) * d, d, cfg["particle"]["phi"], seed, overlap_tol=tol,
+                              n_threads=threads, progress_every=0)
+    return pk, time.perf_counter() - t0
+
+
+def run_case(cfg: dict, geometry: str, k_c_kj: float, seed: int, tol: float, threads: int = 1,
+             pk=None, t_pack=float("nan")) -> dict:
+    """One row: packing at ``tol`` [d] (or ``pk``, made so), structure, cell, discharge at
+    ``k_c_kj`` [kJ m-3]."""
+    d = float(cfg["particle"]["diameter"])
+    if pk is None:
+        pk, t_pack = make_packing(cfg, seed, tol, threads)
     cell = tpms.carve(pk, geometry, cfg["shell"]["rule"], cfg["shell"]["thickness_over_d"] * d,
                       cfg["shell"]["side"])
     settings = dict(cfgmod.run_settings(cfg), threads=threads, progress_interval=1e9)
@@ -121,10 +129,13 @@ def main(argv=None):
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     logging.getLogger("tpmsflow.packing").setLevel(logging.WARNING)
     cfg = cfgmod.load(a.config)
-    cases = [(g, s, t) for g in a.geometries for t in a.tolerances for s in a.seeds]
-    rows, t0 = [], time.perf_counter()
+    cases = [(g, s, t) for t in a.tolerances for s in a.seeds for g in a.geometries]
+    rows, t0, made = [], time.perf_counter(), {}
     for i, (g, s, t) in enumerate(cases):
-        rows.append(run_case(cfg, g, a.k_c, s, t, a.threads))
+        if (s, t) not in made:  # one packing per seed and tolerance, shared by the geometries
+            made = {(s, t): make_packing(cfg, s, t, a.threads)}
+        pk, t_pack = made[(s, t)]
+        rows.append(run_case(cfg, g, a.k_c, s, t, a.threads, pk=pk, t_pack=t_pack))
         el = time.perf_counter() - t0
         r = rows[-1]
         log.info("[%d/%d] %s tol %.0e seed %d: z = %.3f, N0 = %d, final retention %.2f %%; elapsed %.0f s, "

@@ -47,14 +47,23 @@ ORDER = {
 }
 
 
+def _key(geometry: str, k_c_kj: float):
+    k = float(k_c_kj)
+    return (geometry, int(round(k))) if abs(k - round(k)) < 1e-9 else (geometry, k)
+
+
+def statements_of_final(geometry: str, k_c_kj: float) -> list:
+    """Every statement of the text on the final retention of one case: ``("=", v)``,
+    ``(">", v)``, ``("<", v)`` (a value, then bounds)."""
+    key = _key(geometry, k_c_kj)
+    out = []
+    for op, table in (("=", FINAL_RETENTION), (">", FINAL_RETENTION_ABOVE), ("<", FINAL_RETENTION_BELOW)):
+        if key in table:
+            out.append((op, table[key]))
+    return out
+
+
 def stated_final(geometry: str, k_c_kj: float):
-    """What the text states of the final retention of one case: ``("=", v)``, ``(">", v)``,
-    ``("<", v)`` or None."""
-    key = (geometry, int(round(k_c_kj))) if abs(k_c_kj - round(k_c_kj)) < 1e-9 else (geometry, k_c_kj)
-    if key in FINAL_RETENTION:
-        return ("=", FINAL_RETENTION[key])
-    if key in FINAL_RETENTION_ABOVE:
-        return (">", FINAL_RETENTION_ABOVE[key])
-    if key in FINAL_RETENTION_BELOW:
-        return ("<", FINAL_RETENTION_BELOW[key])
-    return None
+    """The first of :func:`statements_of_final` (a value before a bound), or None."""
+    found = statements_of_final(geometry, k_c_kj)
+    return found[0] if found else None

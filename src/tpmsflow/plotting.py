@@ -48,11 +48,13 @@ def _is_paper_scale(ds: xr.Dataset) -> bool:
 
 
 def _arrest_t_star(ds: xr.Dataset, **sel) -> float:
-    """Earliest early-stop time t* over the seeds of one case (NaN: none arrested)."""
+    """Earliest early stop t* over the seeds of one case that stopped with powder inside
+    (arrested; a run stopped because its cell was empty drained); NaN: none arrested."""
     if "arrested_t_star" not in ds:
         return float("nan")
     v = ds["arrested_t_star"].sel(**sel).values
-    v = v[np.isfinite(v)]
+    kept = ds["final_retention"].sel(**sel).values > 0
+    v = v[np.isfinite(v) & kept]
     return float(v.min()) if v.size else float("nan")
 
 

@@ -61,7 +61,7 @@ properties:
   aggregate_existing_runs:
     description: >-
       make retention.nc, kinematics.nc and the figures from the runs whose files exist (a
-      partial data release: `snakemake products figures --config aggregate_existing_runs=true`);
+      partial data release: `snakemake products figures --config aggregate_existing_runs=True`);
       false: every run of the sweep is an input, and a missing one is made first
     unit: "-"
     type: boolean

@@ -1,0 +1,188 @@
+"""The tables of a data release (``results/paper/README.md``) from its committed run files.
+
+``python -m tpmsflow.release results/paper --config config/paper.yaml`` reads every run file
+under ``results/paper/runs/`` and rewrites, in ``results/paper/README.md``, the text between
+the marker lines ``<!-- BEGIN name -->`` and ``<!-- END name -->`` for
+
+- ``runs``: one row per run (powder count N0, final retention, t50*, t10*, arrested or drained,
+  largest overlap, wall time, particle-steps/s, threads, CPU, git revision);
+- ``missing``: the runs of the config that have no file yet;
+- ``paper``: every number the paper's text states (:mod:`tpmsflow.paper`) beside ours, with a
+  verdict.
+
+Everything else in the README is left as written. The README is written atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import config as cfgmod
+from . import paper, params
+from .aggregate import crossing_time
+from .plotting import GEOMETRY_LABELS
+
+#: agreement of one final retention with the paper's stated value, until replicas measure the
+#: run-to-run spread at 100 d: within 0.5 percentage points or 25 % of the paper's value
+AGREE_ABS, AGREE_REL = 0.005, 0.25
+
+
+def run_row(path: Path) -> dict:
+    """The release's numbers of one run file."""
+    with xr.open_dataset(path) as ds:
+        ds = ds.load()
+    t = ds["t_star"].values
+    r = ds["retention"].values
+    L = float(ds["L"])
+    vz = ds["slab_vz"].values
+    arrest = float(ds["arrested_t_star"])
+    reason = str(ds.attrs.get("stop_reason", "completed"))
+    status = {"arrested": f"arrested at t* = {arrest:.2f}", "empty": f"empty at t* = {arrest:.2f}"}.get(
+        reason, "drained to the end" if r[-1] < 0.5 else "ran to the end")
+    return {
+        "geometry": str(ds["geometry"].values), "k_c": float(ds["k_c"]) / 1e3, "seed": int(ds["seed"]),
+        "L_over_d": L / float(ds["d"]), "n0": int(ds["n_powder_initial"]), "final": float(r[-1]),
+        "t50": crossing_time(t, r, 0.5), "t10": crossing_time(t, r, 0.1), "status": status,
+        "arrested": reason == "arrested",
+        "max_overlap": float(np.nanmax(ds["max_overlap_over_d"].values)),
+        "peak_speed": float(np.nanmax(np.abs(vz))) / params.velocity_scale(L) if np.isfinite(vz).any() else float("nan"),
+        "wall": float(ds.attrs.get("wall_time_s", np.nan)),
+        "rate": float(ds.attrs.get("particle_steps_per_s", np.nan)),
+        "threads": int(ds.attrs.get("n_threads", -1)), "cpu": str(ds.attrs.get("cpu", "not recorded")),
+        "git": str(ds.attrs.get("git_revision", "unknown")), "file": path.name,
+        "resumed": int(ds.attrs.get("resumed_from_checkpoint", 0)),
+    }
+
+
+def _hms(s: float) -> str:
+    if not math.isfinite(s):
+        return "n/a"
+    s = int(round(s))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def _f(v: float, fmt: str) -> str:
+    return "n/a" if not math.isfinite(v) else format(v, fmt)
+
+
+def runs_table(rows: list[dict]) -> str:
+    head = ("| geometry | k_c [kJ m-3] | seed | N0 | final retention [%] | t50* | t10* | end of run "
+            "| max δ/d | wall time [h:mm:ss] | particle-steps/s | threads | CPU | git revision |")
+    lines = [head, "|" + "---|" * 14]
+    for r in rows:
+        lines.append(
+            f"| {GEOMETRY_LABELS.get(r['geometry'], r['geometry'])} | {r['k_c']:g} | {r['seed']} | {r['n0']} | "
+            f"{100 * r['final']:.2f} | {_f(r['t50'], '.3f')} | {_f(r['t10'], '.3f')} | {r['status']} | "
+            f"{r['max_overlap']:.4f} | {_hms(r['wall'])}{' (resumed)' if r['resumed'] else ''} | "
+            f"{r['rate']:.3g} | {r['threads']} | {r['cpu']} | {r['git']} |")
+    return "\n".join(lines)
+
+
+def missing_list(cfg: dict, rows: list[dict]) -> str:
+    have = {(r["geometry"], cfgmod.kc_label(r["k_c"]), r["seed"]) for r in rows}
+    todo = [(g, cfgmod.kc_label(k), s) for g, k in cfgmod.kc_cases(cfg) for s in cfg["seeds"]
+            if (g, cfgmod.kc_label(k), s) not in have]
+    if not todo:
+        return f"All {len(have)} runs of the config are here."
+    items = ", ".join(f"{GEOMETRY_LABELS.get(g, g)} {k}" for g, k, _ in todo)
+    return (f"{len(have)} of {len(have) + len(todo)} runs are here; still to run ({len(todo)}, k_c in "
+            f"kJ m-3): {items}. `snakemake -n --configfile config/paper.yaml` lists the same.")
+
+
+def _verdict_value(ours: float, stated: float) -> str:
+    diff = ours - stated
+    ok = abs(diff) <= max(AGREE_ABS, AGREE_REL * stated)
+    return f"{'agrees' if ok else 'differs'} ({100 * diff:+.2f} pp)"
+
+
+def paper_table(rows: list[dict]) -> str:
+    by_case = {(r["geometry"], round(r["k_c"], 6)): r for r in rows if r["seed"] == rows[0]["seed"]}
+    lines = ["| statement of the paper (L = 100 d) | paper | tpmsflow | verdict |", "|---|---|---|---|"]
+
+    def name(g):
+        return GEOMETRY_LABELS.get(g, g)
+
+    for (g, k), r in sorted(by_case.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        for op, v in paper.statements_of_final(g, k):
+            ours = r["final"]
+            if op == "=":
+                verdict = _verdict_value(ours, v)
+                text = f"final retention, {name(g)}, k_c = {k:g}"
+            else:
+                ok = ours > v if op == ">" else ours < v
+                verdict = "agrees" if ok else "differs"
+                text = f"final retention {'above' if op == '>' else 'below'} {100 * v:g} %, {name(g)}, k_c = {k:g}"
+            lines.append(f"| {text} | {op if op != '=' else ''}{100 * v:g} % | {100 * ours:.2f} % | {verdict} |")
+    sp0 = by_case.get(("schwarz_p", 0.0))
+    if sp0 is not None:
+        v, text = paper.STATEMENTS["t10_star_schwarz_p_cohesionless"]
+        lines.append(f"| {text} | t* = {v:g} | t* = {_f(sp0['t10'], '.2f')} | "
+                     f"{'agrees' if abs(sp0['t10'] - v) <= 0.25 else 'differs'} (within 0.25) |")
+    for kc, order in paper.ORDER.items():
+        have = [g for g in order if (g, float(kc)) in by_case]
+        if len(have) >= 2:
+            ours = sorted(have, key=lambda g: by_case[(g, float(kc))]["final"])
+            lines.append(f"| order of final retention at k_c = {kc} (of those run) | {' < '.join(map(name, have))} "
+                         f"| {' < '.join(map(name, ours))} | {'agrees' if ours == have else 'differs'} |")
+    for kc, key in ((0.0, "max_overlap_cohesionless"), (35.0, "max_overlap_cohesive")):
+        v, text = paper.STATEMENTS[key]
+        have = [r for (g, k), r in by_case.items() if k == kc]
+        if have:
+            worst = max(r["max_overlap"] for r in have)
+            ok = worst <= v * 1.25 if kc == 0.0 else worst <= v
+            lines.append(f"| {text} | {100 * v:g} % of d | largest {100 * worst:.2f} % of d "
+                         f"({', '.join(name(r['geometry']) for r in have)}) | {'agrees' if ok else 'differs'} |")
+    speeds, text = paper.STATEMENTS["peak_speed"]
+    for g, v in speeds.items():
+        r = by_case.get((g, 0.0))
+        if r is not None and math.isfinite(r["peak_speed"]):
+            lines.append(f"| {text}: {name(g)}, k_c = 0, at the snapshots | {v:g} | {r['peak_speed']:.2f} | "
+                         f"{'agrees' if abs(r['peak_speed'] - v) <= 0.1 * v else 'differs'} (within 10 %) |")
+    v, text = paper.STATEMENTS["powder_count"]
+    n0 = {r["geometry"]: r["n0"] for r in by_case.values()}
+    if n0:
+        lo, hi = min(n0.values()), max(n0.values())
+        lines.append(f"| {text} (4-5.5 x 10^5 across geometries) | ~{v:.0e} | {lo} - {hi} | "
+                     f"{'agrees' if 4e5 <= lo and hi <= 5.5e5 else 'differs'} |")
+    return "\n".join(lines)
+
+
+def replace_block(text: str, name: str, body: str) -> str:
+    """``text`` with the lines between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` replaced."""
+    pat = re.compile(rf"(<!-- BEGIN {name} -->\n).*?(\n<!-- END {name} -->)", re.S)
+    if not pat.search(text):
+        raise ValueError(f"README has no '<!-- BEGIN {name} -->' ... '<!-- END {name} -->' block")
+    return pat.sub(lambda m: m.group(1) + body + m.group(2), text)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description="rewrite the generated tables of a data release's README")
+    ap.add_argument("release", type=Path, help="the release folder, e.g. results/paper")
+    ap.add_argument("--config", default="config/paper.yaml")
+    a = ap.parse_args(argv)
+    cfg = cfgmod.load(a.config)
+    paths = sorted((a.release / "runs").glob("*.nc"))
+    if not paths:
+        raise SystemExit(f"no run files under {a.release / 'runs'}")
+    order = {(g, cfgmod.kc_label(k)): i for i, (g, k) in enumerate(cfgmod.kc_cases(cfg))}
+    rows = sorted((run_row(p) for p in paths),
+                  key=lambda r: (order.get((r["geometry"], cfgmod.kc_label(r["k_c"])), 1e9), r["seed"]))
+    readme = a.release / "README.md"
+    text = readme.read_text()
+    for name, body in (("runs", runs_table(rows)), ("missing", missing_list(cfg, rows)),
+                       ("paper", paper_table(rows))):
+        text = replace_block(text, name, body)
+    tmp = readme.with_name(".README.md.tmp")
+    tmp.write_text(text)
+    tmp.replace(readme)
+    print(f"{readme}: {len(rows)} runs")
+
+
+if __name__ == "__main__":
+    main()
