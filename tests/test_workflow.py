@@ -64,7 +64,7 @@ def test_dry_run_default_config(tmp_path):
 def test_dry_run_paper_config(tmp_path):
     proc = snakemake("-n", workdir=tmp_path, configfile=ROOT / "config" / "paper.yaml")
     counts = job_counts(proc.out)
-    assert counts["discharge"] == 66 and counts["carve"] == 6 and counts["packing"] == 1
+    assert counts["discharge"] == 27 and counts["carve"] == 6 and counts["packing"] == 1
 
 
 def test_lint_clean():
@@ -245,3 +245,30 @@ def test_speed_vs_error_target(sweep):
     text = (res / "speed_vs_error.md").read_text()
     assert "| dt | 2 µs |  |" in text and "| dt | 1 µs | RD |" in text  # 1 us: finest and default
     assert "Nothing to be done" in snakemake("-n", "speed_vs_error", workdir=sweep).out
+
+
+def test_data_release_on_a_clone(sweep, tmp_path):
+    """A clone holds the committed runs, aggregates and figures but no packings, cells or
+    Snakemake metadata: with rebuild_intermediates false nothing is re-run; a missing run is
+    made (with its packing and cell, on demand); the aggregates and figures are re-made from the
+    runs that exist without any discharge (aggregate_existing_runs)."""
+    clone = tmp_path / "clone"
+    for sub in ("runs", "figures"):
+        shutil.copytree(sweep / "results" / sub, clone / "results" / sub)
+    for name in ("retention.nc", "kinematics.nc"):
+        shutil.copy2(sweep / "results" / name, clone / "results" / name)
+    cfg = yaml.safe_load(TEST_CONFIG.read_text())
+    cfg["rebuild_intermediates"] = False
+    release_cfg = tmp_path / "release.yaml"
+    release_cfg.write_text(yaml.safe_dump(cfg))
+    assert "Nothing to be done" in snakemake("-n", workdir=clone, configfile=release_cfg).out
+    (clone / "results" / "runs" / "gyroid_kc35_L12_seed1.nc").unlink()
+    counts = job_counts(snakemake("-n", workdir=clone, configfile=release_cfg).out)
+    assert counts["discharge"] == 1 and counts["carve"] == 1 and counts["packing"] == 1
+    out = snakemake("-n", "products", "figures", "--forcerun", "aggregate_retention", "aggregate_kinematics",
+                    "--config", "aggregate_existing_runs=True", workdir=clone, configfile=release_cfg).out
+    counts = job_counts(out)
+    assert "discharge" not in counts and "packing" not in counts and "carve" not in counts
+    assert counts["aggregate_retention"] == 1 and counts["figure_retention_vs_kc"] == 1
+    # the gyroid k_c = 35 figures are not asked for: that case has no run
+    assert "kinematics_gyroid_kc35" not in out and "kinematics_gyroid_kc0" in out

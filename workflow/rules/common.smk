@@ -130,14 +130,21 @@ def list_figures():
 
 
 def get_cell(wildcards):
-    """The carved cell a discharge run starts from."""
-    return expand(
+    """The carved cell a discharge run starts from. With rebuild_intermediates false, a run whose
+    file exists while its cell does not (a data release on a clone) stands on its own: no input,
+    so making another run's packing does not re-run it."""
+    cell = expand(
         RESULTS + "/cells/{geometry}_L{L}_seed{seed}_{shell}.nc",
         geometry=wildcards.geometry,
         L=wildcards.L,
         seed=wildcards.seed,
         shell=SHELL_RULE,
     )[0]
+    if not config["rebuild_intermediates"]:
+        run = f"{RESULTS}/runs/{wildcards.geometry}_kc{wildcards.kc}_L{wildcards.L}_seed{wildcards.seed}.nc"
+        if Path(run).exists() and not Path(cell).exists():
+            return []
+    return cell
 
 
 def get_seed(wildcards):

@@ -12,8 +12,13 @@ with open(snakemake.log[0], "w", buffering=1) as log_file:
     def log(line):
         log_file.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {line}\n")
 
+    if not snakemake.input:
+        raise SystemExit(
+            f"{snakemake.output[0]} is a committed run without its cell (rebuild_intermediates: "
+            "false); to run it again, delete the run file and run snakemake again"
+        )
     settings = dict(snakemake.params.settings, threads=snakemake.threads)
-    with xr.open_dataset(snakemake.input.cell) as cell:
+    with xr.open_dataset(snakemake.input[0]) as cell:
         cell = cell.load()
     # the checkpoint is a param, not an output: Snakemake does not delete it when the job fails,
     # so running the job again (or a SLURM requeue) resumes from it
