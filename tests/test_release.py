@@ -66,6 +66,10 @@ def test_missing_list_and_blocks(tmp_path):
     assert text.startswith("1 of 3 runs are here") and "Schwarz-P 35, Gyroid 0" in text
     doc = "head\n<!-- BEGIN runs -->\nold\n<!-- END runs -->\ntail\n"
     assert release.replace_block(doc, "runs", "new") == "head\n<!-- BEGIN runs -->\nnew\n<!-- END runs -->\ntail\n"
+    empty = "a\n<!-- BEGIN runs -->\n<!-- END runs -->\nb\n"
+    once = release.replace_block(empty, "runs", "row 1\nrow 2")
+    assert once == "a\n<!-- BEGIN runs -->\nrow 1\nrow 2\n<!-- END runs -->\nb\n"
+    assert release.replace_block(once, "runs", "new") == "a\n<!-- BEGIN runs -->\nnew\n<!-- END runs -->\nb\n"
     with pytest.raises(ValueError, match="BEGIN paper"):
         release.replace_block(doc, "paper", "x")
 

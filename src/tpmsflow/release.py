@@ -155,10 +155,10 @@ def paper_table(rows: list[dict]) -> str:
 
 def replace_block(text: str, name: str, body: str) -> str:
     """``text`` with the lines between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` replaced."""
-    pat = re.compile(rf"(<!-- BEGIN {name} -->\n).*?(\n<!-- END {name} -->)", re.S)
+    pat = re.compile(rf"(<!-- BEGIN {name} -->\n)(?:.*?\n)?(<!-- END {name} -->)", re.S)
     if not pat.search(text):
         raise ValueError(f"README has no '<!-- BEGIN {name} -->' ... '<!-- END {name} -->' block")
-    return pat.sub(lambda m: m.group(1) + body + m.group(2), text)
+    return pat.sub(lambda m: m.group(1) + body.rstrip("\n") + "\n" + m.group(2), text)
 
 
 def main(argv=None):
