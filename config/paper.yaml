@@ -1,6 +1,7 @@
 # The published study (Schwarz-P, Gyroid and four more TPMS cells, L = 100 d), its 27 runs exactly:
 # the paper's k_c per geometry, one packing seed, 0.25 s at dt = 1 us, retention every 5 ms, the
-# level-set shell 4 d thick. Its products are the data release under results/paper/ (committed:
+# level-set shell 4 d thick; plus two more packing seeds where the answer is chaotic (Schwarz-P
+# 38, 39 and Gyroid 35, 39 kJ m-3: 8 runs) to measure the run-to-run spread. Its products are the data release under results/paper/ (committed:
 # runs, retention.nc, kinematics.nc, figures; results/paper/README.md sets them beside the paper).
 #   snakemake --cores 2 --configfile config/paper.yaml          # what is missing, made here
 #   snakemake -n --configfile config/paper.yaml                 # which runs are still missing
@@ -21,6 +22,11 @@ k_c:                  # kJ m-3, the paper's runs
   i2y: [0, 35]
 L_over_d: 100
 seeds: [1]
+replicates:           # the transition is chaotic near arrest: three packing seeds there
+  seeds: [2, 3]
+  k_c:
+    schwarz_p: [38, 39]
+    gyroid: [35, 39]
 particle:
   diameter: 4.5e-05   # m
   density: 7980.0     # kg m-3

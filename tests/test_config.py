@@ -76,6 +76,11 @@ def test_paper_config_is_the_full_study():
     for g in ("diamond", "iwp", "frd", "i2y"):
         assert by_geometry[g] == [0, 35]
     assert cfg["L_over_d"] == 100 and cfg["seeds"] == [1]
+    # and three packing seeds where the transition is chaotic
+    runs = tconfig.run_cases(cfg)
+    assert len(runs) == 27 + 8
+    extra = sorted((g, k) for g, k, s in runs if s != 1)
+    assert extra == sorted([(g, k) for g, k in (("schwarz_p", 38), ("schwarz_p", 39), ("gyroid", 35), ("gyroid", 39))] * 2)
     assert run_settings(cfg)["duration"] == pytest.approx(0.25)
     assert run_settings(cfg)["sample_interval"] == pytest.approx(0.005)
 
@@ -163,3 +168,24 @@ def test_snakemake_refuses_bad_config_before_any_job(tmp_path):
     assert proc.returncode != 0
     assert "run.dt" in proc.stdout + proc.stderr
     assert not (tmp_path / "wd" / "results").exists()
+
+
+def test_replicates_add_seeds_to_chosen_cases():
+    cfg = validate({"geometries": ["schwarz_p", "gyroid"], "k_c": [0, 35], "seeds": [1],
+                    "replicates": {"seeds": [2, 3], "k_c": {"gyroid": [35]}}})
+    assert tconfig.run_cases(cfg) == [("schwarz_p", 0.0, 1), ("schwarz_p", 35.0, 1), ("gyroid", 0.0, 1),
+                                      ("gyroid", 35.0, 1), ("gyroid", 35.0, 2), ("gyroid", 35.0, 3)]
+    assert tconfig.run_cases(validate({"k_c": [0], "seeds": [4, 5]})) == [("schwarz_p", 0.0, 4), ("schwarz_p", 0.0, 5),
+                                                                        ("gyroid", 0.0, 4), ("gyroid", 0.0, 5)]
+
+
+@pytest.mark.parametrize("rep,needle", [
+    ({"seeds": [2], "k_c": {"gyroid": [20]}}, "'replicates.k_c.gyroid[0]': (gyroid, 20 kJ m-3) is not a case"),
+    ({"seeds": [1], "k_c": {"gyroid": [35]}}, "'replicates.seeds[0]': seed 1 is already in seeds"),
+    ({"seeds": [], "k_c": {"gyroid": [35]}}, "'replicates.seeds'"),
+    ({"seeds": [2], "k_c": {"cube": [35]}}, "'replicates.k_c'"),
+])
+def test_replicates_rejected(rep, needle):
+    with pytest.raises(ConfigError) as err:
+        validate({"geometries": ["schwarz_p", "gyroid"], "k_c": [0, 35], "seeds": [1], "replicates": rep})
+    assert needle in str(err.value), str(err.value)

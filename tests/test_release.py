@@ -63,7 +63,7 @@ def test_missing_list_and_blocks(tmp_path):
                     "L_over_d": 100, "seeds": [1]})
     rows = [release.run_row(_run_file(tmp_path / "a.nc", "schwarz_p", 0, 0.003, "arrested"))]
     text = release.missing_list(cfg, rows)
-    assert text.startswith("1 of 3 runs are here") and "Schwarz-P 35, Gyroid 0" in text
+    assert text.startswith("1 of 3 runs are here") and "Schwarz-P 35 (seed 1), Gyroid 0 (seed 1)" in text
     doc = "head\n<!-- BEGIN runs -->\nold\n<!-- END runs -->\ntail\n"
     assert release.replace_block(doc, "runs", "new") == "head\n<!-- BEGIN runs -->\nnew\n<!-- END runs -->\ntail\n"
     empty = "a\n<!-- BEGIN runs -->\n<!-- END runs -->\nb\n"

@@ -64,7 +64,8 @@ def test_dry_run_default_config(tmp_path):
 def test_dry_run_paper_config(tmp_path):
     proc = snakemake("-n", workdir=tmp_path, configfile=ROOT / "config" / "paper.yaml")
     counts = job_counts(proc.out)
-    assert counts["discharge"] == 27 and counts["carve"] == 6 and counts["packing"] == 1
+    # the 27 runs of the paper and 8 replicates (2 more seeds at 4 chaotic cases)
+    assert counts["discharge"] == 35 and counts["carve"] == 10 and counts["packing"] == 3
 
 
 def test_lint_clean():

@@ -99,6 +99,18 @@ def _check_consistency(cfg: dict) -> None:
         labels = [kc_label(k) for k in values]
         if len(set(labels)) != len(labels):
             raise ConfigError(f"config key {key!r}: values {values} are not distinct at the precision of file names")
+    rep = cfg["replicates"]
+    cases = {(g, kc_label(k)) for g, k in kc_cases(cfg)}
+    for g, values in rep["k_c"].items():
+        for i, k in enumerate(values):
+            if (g, kc_label(k)) not in cases:
+                raise ConfigError(f"config key 'replicates.k_c.{g}[{i}]': ({g}, {k:g} kJ m-3) is not a case of the "
+                                  "sweep (geometries x k_c)")
+    for i, s in enumerate(rep["seeds"]):
+        if s in cfg["seeds"]:
+            raise ConfigError(f"config key 'replicates.seeds[{i}]': seed {s} is already in seeds {cfg['seeds']}")
+    if rep["k_c"] and not rep["seeds"]:
+        raise ConfigError("config key 'replicates.seeds': replicates.k_c names cases but no extra seed is given")
     allowed = {"detail_geometries": list(cfg["geometries"]), "detail_k_c": kc_values(cfg)}
     for key, values in allowed.items():
         for i, v in enumerate(cfg["figures"][key]):
@@ -138,6 +150,17 @@ def kc_cases(cfg: dict) -> list[tuple[str, float]]:
     k_c in its list's order: ``k_c`` is one list for all geometries or a per-geometry mapping."""
     kc = cfg["k_c"]
     return [(g, float(k)) for g in cfg["geometries"] for k in (kc[g] if isinstance(kc, dict) else kc)]
+
+
+def run_cases(cfg: dict) -> list[tuple[str, float, int]]:
+    """Every run of the sweep as (geometry, k_c [kJ m-3], packing seed): each case of
+    :func:`kc_cases` with every seed, then the replicates' cases with their extra seeds."""
+    runs = [(g, k, int(s)) for g, k in kc_cases(cfg) for s in cfg["seeds"]]
+    rep = cfg.get("replicates", {})
+    labels = {g: {kc_label(k) for k in ks} for g, ks in rep.get("k_c", {}).items()}
+    runs += [(g, k, int(s)) for g, k in kc_cases(cfg) if kc_label(k) in labels.get(g, ())
+             for s in rep.get("seeds", [])]
+    return runs
 
 
 def kc_values(cfg: dict) -> list[float]:

@@ -86,11 +86,11 @@ def runs_table(rows: list[dict]) -> str:
 
 def missing_list(cfg: dict, rows: list[dict]) -> str:
     have = {(r["geometry"], cfgmod.kc_label(r["k_c"]), r["seed"]) for r in rows}
-    todo = [(g, cfgmod.kc_label(k), s) for g, k in cfgmod.kc_cases(cfg) for s in cfg["seeds"]
+    todo = [(g, cfgmod.kc_label(k), s) for g, k, s in cfgmod.run_cases(cfg)
             if (g, cfgmod.kc_label(k), s) not in have]
     if not todo:
         return f"All {len(have)} runs of the config are here."
-    items = ", ".join(f"{GEOMETRY_LABELS.get(g, g)} {k}" for g, k, _ in todo)
+    items = ", ".join(f"{GEOMETRY_LABELS.get(g, g)} {k} (seed {s})" for g, k, s in todo)
     return (f"{len(have)} of {len(have) + len(todo)} runs are here; still to run ({len(todo)}, k_c in "
             f"kJ m-3): {items}. `snakemake -n --configfile config/paper.yaml` lists the same.")
 

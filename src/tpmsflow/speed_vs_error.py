@@ -140,6 +140,7 @@ class Plan:
         cfg["geometries"] = list(st["geometries"])
         cfg["k_c"] = list(st["k_c"])
         cfg["seeds"] = list(st["seeds"])
+        cfg["replicates"] = {"seeds": [], "k_c": {}}  # the study's seeds are its own
         cfg["run"]["time_unit"] = "t_star"
         cfg["run"]["duration"] = st["duration_t_star"]
         cfg["run"]["sample_interval"] = st["sample_interval_t_star"]

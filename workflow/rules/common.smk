@@ -7,7 +7,7 @@ from pathlib import Path
 
 from snakemake.exceptions import WorkflowError
 
-from tpmsflow.config import kc_cases, kc_label, run_settings
+from tpmsflow.config import kc_cases, kc_label, run_cases, run_settings
 from tpmsflow import speed_vs_error as sve
 
 RESULTS = config["results_dir"].rstrip("/")
@@ -16,7 +16,9 @@ GEOMETRIES = list(config["geometries"])
 CASES = [(g, kc_label(k)) for g, k in kc_cases(config)]
 KC_KJ = {kc_label(k): float(k) for _, k in sorted(kc_cases(config), key=lambda c: c[1])}
 L_LABEL = kc_label(config["L_over_d"])
-SEEDS = [str(s) for s in config["seeds"]]
+# every run: (geometry, k_c label, seed), the replicates' extra seeds included
+RUNS = [(g, kc_label(k), str(s)) for g, k, s in run_cases(config)]
+SEEDS = list(dict.fromkeys(s for _, _, s in RUNS))
 SHELL_RULE = config["shell"]["rule"]
 MATPLOTLIBRC = str(Path(workflow.basedir) / "workflow" / "matplotlibrc")
 
@@ -56,21 +58,12 @@ def list_packings():
 
 
 def list_cells():
-    return expand(
-        RESULTS + "/cells/{geometry}_L{L}_seed{seed}_{shell}.nc",
-        geometry=GEOMETRIES,
-        L=L_LABEL,
-        seed=SEEDS,
-        shell=SHELL_RULE,
-    )
+    cells = dict.fromkeys((g, s) for g, _, s in RUNS)
+    return [f"{RESULTS}/cells/{g}_L{L_LABEL}_seed{s}_{SHELL_RULE}.nc" for g, s in cells]
 
 
 def list_runs():
-    return [
-        f"{RESULTS}/runs/{geometry}_kc{kc}_L{L_LABEL}_seed{seed}.nc"
-        for geometry, kc in CASES
-        for seed in SEEDS
-    ]
+    return [f"{RESULTS}/runs/{g}_kc{kc}_L{L_LABEL}_seed{s}.nc" for g, kc, s in RUNS]
 
 
 def list_aggregated_runs():

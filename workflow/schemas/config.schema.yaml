@@ -84,6 +84,40 @@ properties:
       minimum: 0
       maximum: 2147483647
     default: [1]
+  replicates:
+    description: >-
+      more packing seeds for chosen cases, to measure the run-to-run spread where the answer is
+      chaotic (a cohesive cell near arrest): each (geometry, k_c) of replicates.k_c, which must
+      be a case of the sweep, is also run from the packings of replicates.seeds
+    unit: "-"
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      seeds:
+        description: the extra packing seeds (distinct from seeds)
+        unit: "1"
+        type: array
+        uniqueItems: true
+        items:
+          type: integer
+          minimum: 0
+          maximum: 2147483647
+        default: []
+      k_c:
+        description: per geometry, the k_c of the sweep that get the extra seeds
+        unit: kJ m-3
+        type: object
+        propertyNames:
+          enum: [schwarz_p, gyroid, diamond, iwp, frd, i2y]
+        additionalProperties:
+          type: array
+          uniqueItems: true
+          items:
+            type: number
+            minimum: 0
+            maximum: 200
+        default: {}
   particle:
     description: particle size, density and packing
     unit: "-"
