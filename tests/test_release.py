@@ -83,3 +83,10 @@ def test_paper_values_as_the_text_states_them():
     # the text's ordering at k_c = 0 is the order of its stated values
     vals = [paper.FINAL_RETENTION[(g, 0)] for g in paper.ORDER[0]]
     assert vals == sorted(vals)
+
+
+def test_onset_of_rapid_discharge():
+    t = np.linspace(0.0, 6.0, 61)
+    r = np.where(t < 3.0, 1.0 - 0.01 * t, np.maximum(0.97 - 0.5 * (t - 3.0), 0.05))
+    assert release.onset_t_star(t, r) == pytest.approx(3.0)
+    assert np.isnan(release.onset_t_star(t, np.ones_like(t)))

@@ -57,7 +57,18 @@ def run_row(path: Path) -> dict:
         "threads": int(ds.attrs.get("n_threads", -1)), "cpu": str(ds.attrs.get("cpu", "not recorded")),
         "git": str(ds.attrs.get("git_revision", "unknown")), "file": path.name,
         "resumed": int(ds.attrs.get("resumed_from_checkpoint", 0)),
+        "t_star": t, "retention": r,
     }
+
+
+def onset_t_star(t: np.ndarray, r: np.ndarray) -> float:
+    """Onset of the rapid discharge: the first t* at which the evacuation rate −dR/dt* (between
+    samples) reaches half its largest value; NaN if nothing leaves."""
+    rate = -np.diff(r) / np.diff(t)
+    if not np.any(rate > 0):
+        return float("nan")
+    i = int(np.nonzero(rate >= 0.5 * rate.max())[0][0])
+    return float(t[i])
 
 
 def _hms(s: float) -> str:
@@ -119,6 +130,22 @@ def paper_table(rows: list[dict]) -> str:
                 verdict = "agrees" if ok else "differs"
                 text = f"final retention {'above' if op == '>' else 'below'} {100 * v:g} %, {name(g)}, k_c = {k:g}"
             lines.append(f"| {text} | {op if op != '=' else ''}{100 * v:g} % | {100 * ours:.2f} % | {verdict} |")
+    onsets, text = paper.STATEMENTS["onset_t_star_schwarz_p"]
+    for kc, v in onsets.items():
+        r = by_case.get(("schwarz_p", float(kc)))
+        if r is not None:
+            ours = onset_t_star(r["t_star"], r["retention"])
+            lines.append(f"| Schwarz-P, k_c = {kc}: onset of the rapid discharge (evacuation rate at half its "
+                         f"peak) | t* = {v:g} | t* = {_f(ours, '.2f')} | "
+                         f"{'agrees' if abs(ours - v) <= 0.5 else 'differs'} (within 0.5) |")
+    v, text = paper.STATEMENTS["gyroid_dynamics_before_t_star"]
+    for (g, k), r in sorted(by_case.items()):
+        if g == "gyroid":
+            at = float(np.interp(v, r["t_star"], r["retention"]))
+            ok = at - r["final"] <= 0.05
+            lines.append(f"| Gyroid, k_c = {k:g}: retention at t* = 2 within 5 pp of its final value | yes | "
+                         f"{100 * at:.1f} % at t* = 2, {100 * r['final']:.1f} % at the end | "
+                         f"{'agrees' if ok else 'differs'} |")
     sp0 = by_case.get(("schwarz_p", 0.0))
     if sp0 is not None:
         v, text = paper.STATEMENTS["t10_star_schwarz_p_cohesionless"]
