@@ -109,7 +109,7 @@ def reference(c):
 # ----------------------------------------------------------------------------- configurations
 STUDY = Material()  # E = 2.11 MPa, nu = 0.3, e = 0.64, mu = 0.5, k_c = 0
 R0 = 22.5e-6
-N_OBLIQUE = (0.48, -0.6, 0.64)  # |n| = 1 (not needed: reference() normalises)
+N_OBLIQUE = (0.48, -0.6, 0.64)  # a unit vector
 
 CONFIGS = {
     # free-free, oblique approach with spin on both, spring well inside the cone
@@ -179,30 +179,45 @@ def assert_close(got, want, what, rtol=RTOL):
     assert err <= rtol * scale, f"{what}: got {got}, want {want} (relative error {err / scale:.2e})"
 
 
+FREE_FREE = [k for k in sorted(CONFIGS) if not CONFIGS[k]["frozen"]]
+
+
 @pytest.fixture(params=sorted(CONFIGS), scope="module")
 def case(request):
-    c = CONFIGS[request.param]
+    return checked(request.param)
+
+
+@pytest.fixture(params=FREE_FREE, scope="module")
+def free_free_case(request):
+    return checked(request.param)
+
+
+def checked(name):
+    """Configuration ``name`` and its reference, after checking that it covers the branch of
+    the law it is named for."""
+    c = CONFIGS[name]
     ref = reference(c)
-    # each configuration covers the branch it is named for
-    assert ref["slide"] == c["expect_slide"], request.param
+    assert ref["slide"] == c["expect_slide"], name
     # well inside or outside the cone, not on its edge
     ratio = ref["k_t"] * np.linalg.norm(ref["h_trial"]) / ref["limit"]
-    assert ratio > 1.2 if ref["slide"] else ratio < 0.8, (request.param, ratio)
-    if request.param == "damping_attractive":
+    assert ratio > 1.2 if ref["slide"] else ratio < 0.8, (name, ratio)
+    if name == "damping_attractive":
         # attractive, and clearly so: the damping term exceeds the Hertz term by far
         assert ref["fn_hd"] < -ref["f_hertz"] < 0
-    if request.param == "cohesive_sliding":
+    if name == "cohesive_sliding":
         # cohesion is large enough that including it in the limit would move the cap by far
         # more than the tolerance
         assert abs(abs(ref["fn"]) - abs(ref["fn_hd"])) > 0.2 * abs(ref["fn_hd"])
-    return request.param, c, ref
+    return name, c, ref
 
 
 def test_pair_force_matches_independent_calculation(case):
     name, c, ref = case
     d, _, _, ms, vr, wi, wj, coef = engine_inputs(c)
     f, q, h, delta, fn = call_pair_force(d, c["ri"], c["rj"], ms, vr, wi, wj, c["h0"], coef)
-    assert_close(delta, ref["delta"], f"{name} overlap", rtol=1e-13 * (c["ri"] + c["rj"]) / c["delta"])
+    # delta = R_i + R_j - r loses the digits of r: compared to 1e-13 of R_i + R_j
+    assert_close(delta, ref["delta"], f"{name} overlap",
+                 rtol=1e-13 * (c["ri"] + c["rj"]) / c["delta"])
     assert_close(f, ref["F"], f"{name} force on i")
     assert_close(fn, ref["fn"], f"{name} normal force")
     assert_close(h, ref["h"], f"{name} spring after the step")
@@ -213,14 +228,13 @@ def test_pair_force_matches_independent_calculation(case):
         assert ref["k_t"] * np.linalg.norm(h) == pytest.approx(ref["limit"], rel=1e-12)
 
 
-def test_pair_force_newton_third_law(case):
+def test_pair_force_newton_third_law(free_free_case):
     """Evaluated from j's side (d, v_i - v_j and the spring reversed, i and j swapped), the
     law gives the opposite force, the spring reversed and the same n x F_t (the torque on j is
     -c_j n x F_t), i.e. the engine's half list, which adds F to i and subtracts it from j,
-    applies the force the law would give j."""
-    name, c, ref = case
-    if c["frozen"]:
-        pytest.skip("a frozen partner is never integrated: no force on it is applied")
+    applies the force the law would give j. (A frozen partner is never integrated: no force
+    on it is applied.)"""
+    name, c, ref = free_free_case
     d, _, _, ms, vr, wi, wj, coef = engine_inputs(c)
     h0 = np.asarray(c["h0"], float)
     f_i, q_i, h_i, delta_i, fn_i = call_pair_force(d, c["ri"], c["rj"], ms, vr, wi, wj, h0, coef)
