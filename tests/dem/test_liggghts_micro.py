@@ -9,7 +9,9 @@ and the definition of every column: ``tests/data/README.md``). Each deck in
 ``tests/data/liggghts_micro_inputs/`` is read here, its scene built for the tpmsflow engine
 in SI units and run with the deck's steps and output frames; the frames are reduced to the
 same numbers by the same definitions, which must agree with LIGGGHTS' to 1e-12 relative
-(today: 1e-13 or better, except the three knife-edge cases below).
+(overlaps: or 1e-14 d absolute, see :func:`scales`). Today they agree to 1e-15 ... 1e-13,
+the smallest resting overlaps to 4e-13 ... 9e-13 of themselves, except the three knife-edge
+cases below.
 
 Knife-edge cases: in the three head-on decks at v = 0.01 m/s the initial gap of 0.55 µm
 closes after exactly 55 steps, so at step 55 the overlap is zero up to rounding. Rounding
@@ -288,15 +290,18 @@ def reduce_frames(frames, dk: Deck, row) -> dict:
 def scales(dk: Deck, row) -> dict:
     """Absolute floor of each column's tolerance (it is RTOL x max(|LIGGGHTS|, floor)): the
     size of the quantity where LIGGGHTS' value is zero or a residual (a pair at rest, a
-    vector component that stays 0). Overlaps, durations and ratios are compared relative to
-    themselves."""
+    vector component that stays 0), and d/100 for overlaps: delta = R1 + R2 - |x2 - x1| keeps
+    the absolute precision of the positions, not a relative one (at delta = 0.008 um, the
+    resting pair of e_ontop_coh0, the two codes differ by 9e-13 of delta, 2e-16 of d).
+    Durations and ratios are compared relative to themselves."""
     v0 = np.linalg.norm(dk.atoms[1]["vel"] - dk.atoms[2]["vel"])
     v = v0 if v0 > 0 else V_REST
-    r = 0.5 * dk.atoms[2]["d"]
-    eq = row["delta_eq_liggghts_um"] or 0.0
+    d = dk.atoms[2]["d"]
+    ovl = 0.01 * d
     return {"final_vn_rel": v, "final_vrel": v, "v_out": v, "contact_point_slip_y_end": v,
-            "omega_out": v / r, "x_out": 2 * r, "final_xyz_free": 2 * r,
-            "delta_eq_tail_std_um": eq}
+            "omega_out": v / (0.5 * d), "x_out": d, "final_xyz_free": d,
+            "peak_overlap_um": ovl, "final_overlap_um": ovl, "delta_eq_liggghts_um": ovl,
+            "delta_eq_tail_std_um": ovl}
 
 
 INTEGER_COLUMNS = ("contact_steps", "first_contact_step", "last_contact_step", "step_of_peak",
