@@ -310,7 +310,7 @@ def test_pair_coefficients_and_kick_factors():
     b = -2.0 * math.sqrt(5.0 / 6.0) * le / math.sqrt(le * le + math.pi**2)
     assert coef[P_YSTAR] == pytest.approx(e_eff, rel=RTOL)
     assert coef[P_GSTAR] == pytest.approx(g_eff, rel=RTOL)
-    # gamma_n = c_n sqrt(sqrt(R* delta) m*) must equal -2 sqrt(5/6) beta sqrt(2 E* sqrt(R* delta) m*)
+    # gamma_n = c_n sqrt(sqrt(R* delta) m*) must be -2 sqrt(5/6) beta sqrt(2 E* sqrt(R* delta) m*)
     assert coef[P_GN] == pytest.approx(b * math.sqrt(2.0 * e_eff), rel=RTOL)
     assert coef[P_GT] == pytest.approx(b * math.sqrt(8.0 * g_eff), rel=RTOL)
     # the study's values (docs/model.md §2): E* = 1.1593 MPa, G* = 0.23869 MPa, beta = -0.14065
