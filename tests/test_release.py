@@ -21,7 +21,10 @@ def _run_file(path, geometry, k_c_kj, final, stop_reason, L_over_d=100, n0=500_0
     ds = xr.Dataset(
         {"retention": ("time", ret), "max_overlap_over_d": ("time", np.linspace(0.001, 0.012, 51)),
          "slab_vz": (("snapshot", "slab"), vz), "n_powder_initial": ((), n0),
-         "arrested_t_star": ((), 3.0 if stop_reason != "completed" else np.nan)},
+         "arrested_t_star": ((), 3.0 if stop_reason != "completed" else np.nan),
+         "overlap_hist": (("snapshot", "overlap_bin"), np.array([[5, 2, 0, 0]] * 5 + [[5, 2, 1, 0]])),
+         "overlap_overflow": ("snapshot", np.zeros(6, int)),
+         "overlap_bin_bounds": (("overlap_bin", "bounds"), np.array([[0, 1], [1, 2], [2, 3], [3, 4]]) * 0.005)},
         coords={"t_star": ("time", t), "geometry": ((), geometry), "k_c": ((), k_c_kj * 1e3), "seed": ((), 1),
                 "L": ((), L), "d": ((), D)},
         attrs={"stop_reason": stop_reason, "wall_time_s": 3723.0, "particle_steps_per_s": 7.1e6, "n_threads": 1,
@@ -37,6 +40,7 @@ def test_run_row_reads_the_numbers(tmp_path):
     assert row["t50"] == pytest.approx(1.5) and row["t10"] == pytest.approx(2.7)
     assert row["status"] == "arrested at t* = 3.00" and row["arrested"]
     assert row["max_overlap"] == pytest.approx(0.012)
+    assert row["snapshot_max_overlap"] == pytest.approx(0.015)  # the upper edge of the highest occupied bin
     assert row["peak_speed"] == pytest.approx(0.5)
     table = release.runs_table([row])
     assert "| Schwarz-P | 0 | 1 | 500000 | 0.30 | 1.500 | 2.700 | arrested at t* = 3.00 |" in table

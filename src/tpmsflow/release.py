@@ -42,6 +42,16 @@ def run_row(path: Path) -> dict:
     L = float(ds["L"])
     vz = ds["slab_vz"].values
     arrest = float(ds["arrested_t_star"])
+    # the largest overlap at the snapshots, as the paper reads it off its histograms: the upper
+    # edge of the highest occupied bin (inf if a contact lies beyond the last bin)
+    snap_overlap = float("nan")
+    if "overlap_hist" in ds:
+        hist = ds["overlap_hist"].values.sum(axis=0)
+        occupied = np.nonzero(hist)[0]
+        if int(ds["overlap_overflow"].values.sum()) > 0:
+            snap_overlap = float("inf")
+        elif occupied.size:
+            snap_overlap = float(ds["overlap_bin_bounds"].values[occupied[-1], 1])
     reason = str(ds.attrs.get("stop_reason", "completed"))
     status = {"arrested": f"arrested at t* = {arrest:.2f}", "empty": f"empty at t* = {arrest:.2f}"}.get(
         reason, "drained to the end" if r[-1] < 0.5 else "ran to the end")
@@ -51,6 +61,7 @@ def run_row(path: Path) -> dict:
         "t50": crossing_time(t, r, 0.5), "t10": crossing_time(t, r, 0.1), "status": status,
         "arrested": reason == "arrested",
         "max_overlap": float(np.nanmax(ds["max_overlap_over_d"].values)),
+        "snapshot_max_overlap": snap_overlap,
         "peak_speed": float(np.nanmax(np.abs(vz))) / params.velocity_scale(L) if np.isfinite(vz).any() else float("nan"),
         "wall": float(ds.attrs.get("wall_time_s", np.nan)),
         "rate": float(ds.attrs.get("particle_steps_per_s", np.nan)),
@@ -161,10 +172,13 @@ def paper_table(rows: list[dict]) -> str:
         v, text = paper.STATEMENTS[key]
         have = [r for (g, k), r in by_case.items() if k == kc]
         if have:
+            snap = max(r["snapshot_max_overlap"] for r in have)
             worst = max(r["max_overlap"] for r in have)
-            ok = worst <= v * 1.25 if kc == 0.0 else worst <= v
-            lines.append(f"| {text} | {100 * v:g} % of d | largest {100 * worst:.2f} % of d "
-                         f"({', '.join(name(r['geometry']) for r in have)}) | {'agrees' if ok else 'differs'} |")
+            ok = snap <= v * 1.25 if kc == 0.0 else snap <= v
+            lines.append(f"| {text} | {100 * v:g} % of d | {100 * snap:.2f} % of d at the six snapshots "
+                         f"(histogram bins of 0.02 % d), {100 * worst:.2f} % over all samples "
+                         f"({', '.join(name(r['geometry']) for r in have)}) | {'agrees' if ok else 'differs'} "
+                         f"{'(within 25 %)' if kc == 0.0 else ''} |")
     speeds, text = paper.STATEMENTS["peak_speed"]
     for g, v in speeds.items():
         r = by_case.get((g, 0.0))
