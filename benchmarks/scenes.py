@@ -1,5 +1,6 @@
-"""Benchmark scenes shared by bench_engine.py, compare_peers.py, bench_scene.py,
-profile_rebuilds.py and step_cost.py."""
+"""Benchmark scenes shared by bench_engine.py, compare_peers.py, step_cost.py and
+thread_scaling.py: FCC blocks above a frozen floor, boxes of frozen spheres, relaxed random
+packs in such a box, and those packs settled to rest (kept as checkpoints in ``--cache``)."""
 
 from __future__ import annotations
 
@@ -77,14 +78,9 @@ def frozen_box_walls(lo, hi, d=D_PARTICLE, top=False):
     return w[np.sort(idx)]
 
 
-def random_pack_in_box(n_target, seed=0, d=D_PARTICLE, cache=None, tiles=1):
+def random_pack_in_box(n_target, seed=0, d=D_PARTICLE, cache=None):
     """A relaxed random packing (phi = 0.62, tpmsflow.packing) of ~n_target spheres in a cube,
     inside an open-topped box of frozen spheres; gravity makes it a dense settled bed.
-
-    ``tiles`` k > 1: k x k copies of that cube side by side (x, y), in one box k times as wide
-    and as tall as the cube: a bed of ~k^2 n_target spheres whose depth, and so whose load and
-    contacts per particle, are those of the cube's bed. The packing is relaxed in a periodic
-    box, so the copies meet without gaps or overlaps beyond the packing's own (2e-3 d).
 
     Returns (state, box_lo, box_hi). Packings are cached as .npz under ``cache``.
     """
@@ -93,9 +89,6 @@ def random_pack_in_box(n_target, seed=0, d=D_PARTICLE, cache=None, tiles=1):
     from tpmsflow.packing import make_packing
     from tpmsflow.params import PHI
 
-    tiles = int(tiles)
-    if tiles < 1:
-        raise ValueError(f"tiles = {tiles}: must be >= 1 (copies of the cube per side)")
     L = (n_target * np.pi / (6 * PHI)) ** (1 / 3) * d
     cache = Path(cache or Path(__file__).resolve().parent / ".cache")
     f = cache / f"pack_{n_target}_{seed}.npz"
@@ -107,67 +100,12 @@ def random_pack_in_box(n_target, seed=0, d=D_PARTICLE, cache=None, tiles=1):
         cache.mkdir(parents=True, exist_ok=True)
         np.savez(f, position=pos)
     a = L / 2
-    lo = np.full(3, -a)
-    hi = np.array([-a + tiles * L, -a + tiles * L, a])
-    if tiles > 1:
-        shift = np.array([(i * L, j * L, 0.0) for i in range(tiles) for j in range(tiles)])
-        pos = (pos[None, :, :] + shift[:, None, :]).reshape(-1, 3)
+    lo, hi = np.full(3, -a), np.full(3, a)
     walls = frozen_box_walls(lo, hi, d)
     allpos = np.concatenate([pos, walls])
     kind = np.concatenate([np.full(len(pos), FREE), np.full(len(walls), FROZEN)])
     state = make_state(allpos, d / 2, kind=kind)
     return state, lo - 3 * d, hi + 3 * d
-
-
-def cell_simulation(path, kc=0.0, threads=1, skin_over_d=None, **options):
-    """A ``Simulation`` of a carved TPMS cell (NetCDF of ``tpmsflow.tpms.carve``): powder free,
-    shell frozen, box = the cube [-L/2, L/2]^3, SPEC material with cohesion ``kc`` [J m-3],
-    Δt = SPEC's, skin ``skin_over_d`` x the largest diameter (None: the engine's default).
-    ``options`` go to ``Simulation`` (measurement switches). Returns (sim, L [m])."""
-    import xarray as xr
-
-    from tpmsflow import params
-    from tpmsflow.dem import Material, Simulation
-
-    with xr.open_dataset(path) as cell:
-        cell = cell.load()
-    L = float(cell.attrs["L"])
-    a = L / 2
-    kind = np.where(cell["kind"].values == 1, FROZEN, FREE)
-    st = make_state(cell["position"].values, cell["radius"].values, kind=kind)
-    if skin_over_d is not None:
-        options["skin"] = skin_over_d * 2.0 * float(cell["radius"].values.max())
-    sim = Simulation(st, (-a,) * 3, (a,) * 3, Material(cohesion=kc), dt=params.DT,
-                     n_threads=threads, **options)
-    return sim, L
-
-
-def add_cell_arguments(ap):
-    """The command-line options of the scripts that run a carved cell (``cell_simulation``)."""
-    ap.add_argument("--cell", required=True, help="carved cell NetCDF (tpmsflow.tpms.carve)")
-    ap.add_argument("--t-star", type=float, default=1.0, help="run length [t*]")
-    ap.add_argument("--kc", type=float, default=0.0, help="[J m-3]")
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--skin-over-d", type=float, default=None,
-                    help="Verlet skin / d [1] (default: the engine's)")
-
-
-def time_rebuilds(sim):
-    """Time this ``Simulation`` instance's neighbour rebuilds from now on: returns a dict whose
-    ``"s"`` [s] and ``"n"`` accumulate (reset them between measurements)."""
-    import time
-
-    spent = {"s": 0.0, "n": 0}
-    rebuild = sim._rebuild
-
-    def timed():
-        t0 = time.perf_counter()
-        rebuild()
-        spent["s"] += time.perf_counter() - t0
-        spent["n"] += 1
-
-    sim._rebuild = timed  # this instance only
-    return spent
 
 
 def median_speed(sim):
@@ -262,46 +200,18 @@ def check_settle_arguments(ap, args):
                  "--settle")
 
 
-def two_counts(text, sep, form, names, second=None):
-    """Two integers >= 1 written ``A<sep>B`` (just ``A``: B = ``second``, where not None), for
-    ``argparse``; ``form`` and ``names`` word the errors."""
-    import argparse
-
-    parts = (text, str(second)) if second is not None and sep not in text else text.split(sep)
-    try:
-        a, b = (int(x) for x in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected {form}") from None
-    if a < 1 or b < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: {names} must be >= 1")
-    return a, b
-
-
-def bed_argument(text):
-    """A bed of the command line: ``N`` (the cube bed of ~N particles) or ``NxK`` (K x K of
-    those cubes side by side: ~K^2 N particles, the depth of the N bed;
-    :func:`random_pack_in_box`). Returns (N, K)."""
-    return two_counts(text, "x", "N or NxK (e.g. 10000 or 10000x10)", "N and K", second=1)
-
-
-def bed_stem(n, tiles=1):
-    """The start of the checkpoint names of the settled beds of :func:`random_pack_in_box`
-    (``n``, ``tiles``; :func:`settled_simulation` adds the settling options)."""
-    return f"settled_{n}_0" if tiles == 1 else f"settled_{n}_0_tiles{tiles}x{tiles}"
-
-
-def settled_bed(n, kc, args, threads=1, prog="benchmark", tiles=1, bed=None):
+def settled_bed(n, kc, args, threads=1, prog="benchmark", bed=None):
     """(initial state, box lo, hi, settled ``Simulation``) of the bed of
-    :func:`random_pack_in_box` with ~n particles per cube and ``tiles`` x ``tiles`` cubes
-    (``bed``: that function's (state, lo, hi), if the caller built it already), settled as the
-    options of :func:`add_settle_arguments` in ``args`` say (:func:`settled_simulation`); a bed
-    that does not settle within ``--settle-max`` stops the script with the message."""
+    :func:`random_pack_in_box` with ~n particles (``bed``: that function's (state, lo, hi), if
+    the caller built it already), settled as the options of :func:`add_settle_arguments` in
+    ``args`` say (:func:`settled_simulation`); a bed that does not settle within
+    ``--settle-max`` stops the script with the message."""
     import sys
 
-    st, lo, hi = random_pack_in_box(n, tiles=tiles) if bed is None else bed
+    st, lo, hi = random_pack_in_box(n) if bed is None else bed
     try:
         sim = settled_simulation(st, lo, hi, kc, args.settle, args.settled, args.settle_max,
-                                 args.cache / bed_stem(n, tiles), threads=threads)
+                                 args.cache / f"settled_{n}_0", threads=threads)
     except RuntimeError as exc:
         sys.exit(f"{prog}: {exc}")
     return st, lo, hi, sim

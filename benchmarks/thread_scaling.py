@@ -1,19 +1,15 @@
-"""Thread scaling 1 -> 2 of the engine, beside what the host's two CPUs give at the same
-minutes (issue 5: the goal is >= 1.8x).
+"""Thread scaling 1 -> 2 of the engine (the thread-scaling claim of docs/performance.md),
+beside what the host's two CPUs give at the same minutes.
 
 On a shared VM what the two vCPUs give moves from second to second with the other guests'
-load. Measured on the AMD EPYC (Zen 5) VM, 2026-12-19, 40 probes of ~0.1 s in a row: the
-throughput probe below scaled 1.0-2.6x (median 1.76, at least 1.8 in 16 of 40), the latency
-probe 1.78-2.08x (median 1.99). A median of the engine's 1 -> 2 thread ratios then measures
-the host as much as the engine.
-
-So each round here brackets the engine's blocks with two probes of the host:
+load (the throughput probe below scaled 1.0-2.6x over 40 probes in a row on one VM), so a
+median of the engine's 1 -> 2 thread ratios measures the host as much as the engine. Each
+round here brackets the engine's blocks with two probes of the host:
 
 - ``throughput``: each thread multiplies and adds its own L1-resident row of 520 float64
   (SIMD, no memory traffic); the same two rows on 1 thread one after the other. The rows lie
-  8704 B apart: in a first version they were adjacent, one cache line held the end of one and
-  the start of the other, and that one line bouncing between the cores held the probe at
-  ~1.0x (median of 40) where the padded rows scale 1.76x;
+  8704 B apart, so that no cache line is shared between the threads (adjacent rows held the
+  probe at ~1.0x);
 - ``latency``: each thread runs one dependent multiply-add chain.
 
 Then the engine runs ``--steps`` steps on 1 thread and on 2 threads (the order alternating
@@ -23,21 +19,11 @@ bed stays one state). A round counts as "two cores" when the throughput probe sc
 scaling over all rounds and over the two-core rounds, and the probes'; and the ratio of the
 fastest 2-thread blocks to the fastest 1-thread blocks (75th, 90th percentile and best of
 each): the other guests only ever slow a block down, so these come nearest to what the engine
-does on a quiet host (Zen 5 VM, 2026-12-19, dense 10k SJKR bed, three runs of 31 rounds:
-medians 1.76-1.78x, fastest blocks (90th percentile) 1.86-1.90x; later that night 1.81x
-over 101 rounds in a quiet stretch and 1.59-1.60x in shared ones; see benchmarks/README.md).
+does on a quiet host.
 
-    python benchmarks/thread_scaling.py                       # dense settled 10k SJKR bed
+    python benchmarks/thread_scaling.py --rounds 31          # dense settled 10k SJKR bed
     python benchmarks/thread_scaling.py --n 50000 --kc 0 --rounds 15
-    python benchmarks/thread_scaling.py --n 10000x10 --rounds 7  # 10 x 10 cubes of 10k
-    python benchmarks/thread_scaling.py --split --rounds 9     # the force kernel's split
-
-``--split``: whether the force kernel's split of the work between the two threads is what
-limits its scaling. Each phase's two groups of units (what each thread gets, by the engine's
-own dealing rule ``neighbors.unit_group``) are timed alone on 1 thread, and each phase on 1
-and on 2 threads, round by round. Printed: the split's balance by time (the phases' total
-over 2 x the slower groups: 1 = both threads equally busy) and so the bound it puts on the
-kernel's scaling, beside each phase's measured scaling.
+    python benchmarks/thread_scaling.py --n 1000000 --rounds 7 --steps 200
 """
 
 from __future__ import annotations
@@ -52,14 +38,10 @@ import numpy as np
 from numba import njit, prange
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import (add_settle_arguments, bed_argument, check_settle_arguments,  # noqa: E402
-                    settled_bed)
+from scenes import add_settle_arguments, check_settle_arguments, settled_bed  # noqa: E402
 
 import tpmsflow.dem  # noqa: E402,F401  (puts the OpenMP layer first)
-from tpmsflow.dem.integrate import _unit_forces, scratch  # noqa: E402
-from tpmsflow.dem.neighbors import unit_group, units_balance  # noqa: E402
-
-_NO_REC = np.zeros((0, 3))
+from tpmsflow.dem.neighbors import units_balance  # noqa: E402
 
 #: float64 per thread in the throughput probe: 4160 B, well inside any L1d
 PROBE_ROW = 520
@@ -103,76 +85,6 @@ def probe(reps=400_000, chain=8_000_000):
     return t[1][0] / t[2][0], t[1][1] / t[2][1]
 
 
-def _phase(sim, phase, units, uwork, scr):
-    """One phase of the force kernel on ``units`` (sums added to f, t), scratch ``scr``."""
-    _unit_forces(phase, units, uwork, sim.x, sim.v, sim.w, sim.radius, sim.mass, sim.f, sim.t,
-                 sim.ovl, sim.xw, sim.radw, sim.offf, sim.nbf, sim.rowf, sim.histf, sim.touchf,
-                 sim.offw, sim.nbw, sim.roww, sim.histw, sim.touchw, sim.pff, sim.pfw, sim.dt,
-                 False, False, _NO_REC, _NO_REC, scr[0], scr[1], None, 0, 0.0)
-
-
-def split(sim, rounds):
-    """``--split``: each phase's two thread groups alone on 1 thread, each phase on 1 and 2
-    threads [us], ``rounds`` rounds on the same state (restored after each timing)."""
-    units, uwork = sim.units, sim.uwork
-    nu = units.shape[0] - 1
-    groups = {}
-    for p in range(2):
-        nph = (nu - p + 1) // 2
-        total = int(sum(uwork[2 * uu + p] for uu in range(nph)))
-        done = 0
-        for uu in range(nph):
-            u = 2 * uu + p
-            groups.setdefault((p, unit_group(2, done, int(uwork[u]), total)), []).append(u)
-            done += int(uwork[u])
-    print(f"# {nu} force units; " + "; ".join(
-        f"phase {p} group {g}: units {us[0]}-{us[-1]}, work {int(uwork[us].sum())}"
-        for (p, g), us in sorted(groups.items())), flush=True)
-    kept = (sim.f, sim.t, sim.histf, sim.histw, sim.touchf, sim.touchw)
-    saved = [a.copy() for a in kept]
-    cnt = max(5, int(3e6 // sim.n_free))
-    one, two = scratch(1), scratch(2)
-    t = {}
-
-    def timed(key, fn):
-        fn()
-        t0 = time.perf_counter()
-        for _ in range(cnt):
-            fn()
-        t.setdefault(key, []).append((time.perf_counter() - t0) / cnt * 1e6)
-        for dst, src in zip(kept, saved):
-            dst[...] = src
-
-    for r in range(rounds):
-        numba.set_num_threads(1)
-        for (p, g), us in sorted(groups.items()):
-            # the group's units are every other unit of a slice of the bounds: phase 0 of it
-            sl, wk = units[us[0]:us[-1] + 2], uwork[us[0]:us[-1] + 1]
-            timed((p, g), lambda: _phase(sim, 0, sl, wk, one))
-        for p in range(2):
-            timed((p, "1 thread"), lambda: _phase(sim, p, units, uwork, one))
-        numba.set_num_threads(2)
-        for p in range(2):
-            timed((p, "2 threads"), lambda: _phase(sim, p, units, uwork, two))
-        print(f"round {r}: " + "; ".join(
-            f"phase {p}: groups " + " / ".join(f"{t[(p, g)][-1]:.0f}" for g in range(2)
-                                             if (p, g) in t)
-            + f" us alone, the phase {t[(p, '1 thread')][-1]:.0f} / "
-            f"{t[(p, '2 threads')][-1]:.0f} us on 1 / 2 threads" for p in range(2)), flush=True)
-    m = {k: float(np.median(v)) for k, v in t.items()}
-    # a phase of one unit has one group: its other thread idles (counted as 0 us of work)
-    slow = sum(max(m.get((p, 0), 0.0), m.get((p, 1), 0.0)) for p in range(2))
-    bal = sum(m.get((p, 0), 0.0) + m.get((p, 1), 0.0) for p in range(2)) / (2 * slow)
-    one_t = [a + b for a, b in zip(t[(0, "1 thread")], t[(1, "1 thread")])]
-    two_t = [a + b for a, b in zip(t[(0, "2 threads")], t[(1, "2 threads")])]
-    ratio = [a / b for a, b in zip(one_t, two_t)]
-    print(f"split balance by time (medians): {bal:.3f}, i.e. the split alone allows "
-          f"{2 * bal:.2f}x; the slower groups take {slow:.0f} us, both phases on 2 threads "
-          f"{m[(0, '2 threads')] + m[(1, '2 threads')]:.0f} us; force kernel 1 -> 2 threads "
-          f"round by round: median {np.median(ratio):.2f}x ({min(ratio):.2f}-{max(ratio):.2f}), "
-          f"fastest blocks {min(one_t) / min(two_t):.2f}x", flush=True)
-
-
 def _units_line(sim):
     """The force kernel's units at the last rebuild and how evenly the engine's dealing rule
     shares their work between 2 threads (``neighbors.units_balance``: 1 = equally busy)."""
@@ -183,9 +95,7 @@ def _units_line(sim):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--n", type=bed_argument, default=(10000, 1), metavar="N[xK]",
-                    help="the bed: N, the cube bed of ~N free particles, or NxK, K x K such "
-                         "cubes side by side (~K^2 N particles at the depth of the N bed)")
+    ap.add_argument("--n", type=int, default=10000, help="the bed: ~N free particles")
     ap.add_argument("--kc", type=float, default=35e3, help="cohesion k_c [J m-3]")
     # the bed is settled to rest (a 50k k_c = 0 bed timed after 1000 steps ran 1.4-1.8x faster
     # in its first two rounds than later: it was still compacting)
@@ -194,11 +104,8 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=11)
     ap.add_argument("--cores-threshold", type=float, default=1.8,
                     help="throughput-probe scaling above which the host gave two cores")
-    ap.add_argument("--split", action="store_true",
-                    help="time the force kernel's two thread groups alone and each phase on 1 "
-                         "and 2 threads (is the split the limit?)")
     args = ap.parse_args(argv)
-    for name in ("steps", "rounds"):
+    for name in ("n", "steps", "rounds"):
         if getattr(args, name) < 1:
             ap.error(f"--{name} = {getattr(args, name)}: must be >= 1")
     if not 1.0 <= args.cores_threshold <= 2.0:
@@ -208,14 +115,10 @@ def main(argv=None):
         ap.error(f"Numba has {numba.config.NUMBA_NUM_THREADS} thread(s); this needs 2")
 
     probe(1000, 1000)  # compile the probes
-    sim = settled_bed(args.n[0], args.kc, args, threads=2, prog="thread_scaling.py",
-                      tiles=args.n[1])[3]
+    sim = settled_bed(args.n, args.kc, args, threads=2, prog="thread_scaling.py")[3]
     for nth in (1, 2):  # first calls on each thread count outside the timing
         sim.n_threads = nth
         sim.run(5)
-    if args.split:
-        split(sim, args.rounds)
-        return
     print(f"# {sim.n_free} free particles, k_c = {args.kc:g} J m-3, {args.steps} steps per "
           f"block, numba threading layer {numba.threading_layer()}; {_units_line(sim)}",
           flush=True)
