@@ -7,8 +7,8 @@ S_k = 2 E* sqrt(R* delta_k) and its damping gamma_k = -2 sqrt(5/6) beta sqrt(S_k
 (m* = m/2 between free spheres, m at the frozen floor; SPEC §3). Displacements u about the rest
 state obey m u'' = -K u - C u' with K, C tridiagonal from S_k, gamma_k, solved exactly with the
 matrix exponential. This checks the contact law where many contacts act together (what sets
-how long a tall bed rings after it has come to rest, see benchmarks/README.md), beyond the
-binary collisions of test_collisions.py.
+how long a tall bed rings after it has come to rest: the settling rule of
+benchmarks/scenes.py), beyond the binary collisions of test_collisions.py.
 """
 
 import numpy as np
