@@ -2,6 +2,7 @@
 restarted gives outputs identical to an uninterrupted run's; foreign checkpoints are refused."""
 
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -59,13 +60,18 @@ def load(path):
 
 
 def run_child(cell_file, out, ckpt, interval):
+    """The k_c = 35 kJ m-3 run of :func:`settings_for` in a child process (to be killed). The
+    settings reach it as a pickle beside ``out``, so the child imports the package only, not
+    this test module."""
+    settings = Path(out).with_suffix(".settings.pkl")
+    settings.write_bytes(pickle.dumps(settings_for()))
     code = (
-        "import sys, xarray as xr; sys.path.insert(0, %r);"
-        "from test_resume import settings_for; from tpmsflow.discharge import run_discharge;"
+        "import pickle, xarray as xr; from tpmsflow.discharge import run_discharge;"
+        "s = pickle.loads(open(%r, 'rb').read());"
         "cell = xr.open_dataset(%r).load();"
-        "ds = run_discharge(cell, settings_for(), 35e3, log=lambda m: print(m, flush=True),"
+        "ds = run_discharge(cell, s, 35e3, log=lambda m: print(m, flush=True),"
         " checkpoint=%r, checkpoint_interval=%r);"
-        "ds.to_netcdf(%r)" % (str(Path(__file__).parent), str(cell_file), str(ckpt), interval, str(out))
+        "ds.to_netcdf(%r)" % (str(settings), str(cell_file), str(ckpt), interval, str(out))
     )
     return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
