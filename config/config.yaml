@@ -36,7 +36,7 @@ run:
   duration: 8.25          # t* (the paper's 0.25 s at L = 100 d); 0.137 s at L = 30 d
   sample_interval: 0.165  # t* (the paper's 5 ms at L = 100 d); 2.7 ms at L = 30 d
   dt: 1.0e-06             # s
-  sleep_speed_over_sqrt_gd: 0  # sleeping particles off (an approximation: benchmarks/README.md)
+  sleep_speed_over_sqrt_gd: 0  # sleeping particles off (an approximation: docs/performance.md)
   threads: 1              # two runs side by side on two cores
   progress_interval: 30   # s of wall time between progress lines
   checkpoint_interval: 300  # s of wall time between checkpoints (a killed job resumes)

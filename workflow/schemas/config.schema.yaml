@@ -270,7 +270,7 @@ properties:
           x sqrt(g d) (and with a net force below half its weight) for sleep_window_t_star in a
           row is no longer integrated and its contacts with other sleeping particles and the
           shell are not evaluated, until a particle that fast hits it; what it costs in accuracy:
-          benchmarks/README.md, "Sleeping particles"
+          docs/performance.md, "Sleeping particles"
         unit: "1"
         type: number
         minimum: 0
