@@ -6,7 +6,7 @@
 # Default sweep: `snakemake --cores 2`; full study: `--configfile config/paper.yaml`;
 # on a cluster: `--profile profiles/slurm`. What each fidelity knob costs and changes:
 # `snakemake --cores 2 speed_vs_error` (results/speed_vs_error.{nc,md,png}). The config is checked against
-# workflow/schemas/config.schema.yaml before any job runs.
+# the package's schema (src/tpmsflow/schemas/config.schema.yaml) before any job runs.
 
 from snakemake.utils import min_version
 
@@ -18,7 +18,7 @@ min_version("8.0")
 configfile: "config/config.yaml"
 
 
-validate(config, workflow.source_path("workflow/schemas/config.schema.yaml"))
+validate(config)
 
 
 include: "workflow/rules/common.smk"

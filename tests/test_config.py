@@ -14,7 +14,7 @@ from tpmsflow import config as tconfig
 from tpmsflow.config import ConfigError, load, load_schema, run_settings, validate
 
 ROOT = Path(__file__).resolve().parents[1]
-SCHEMA = load_schema(ROOT / "workflow" / "schemas" / "config.schema.yaml")
+SCHEMA = load_schema()
 
 
 def _walk(schema, path=""):

@@ -1,4 +1,4 @@
-"""Load and validate a sweep configuration against ``workflow/schemas/config.schema.yaml``.
+"""Load and validate a sweep configuration against the packaged schema, ``tpmsflow/schemas/config.schema.yaml``.
 
 :func:`validate` fills the schema's defaults into the config (in place), checks it, and raises
 :class:`ConfigError` whose message names the offending key (``run.dt``, ``k_c[2]``, ...). The
@@ -18,8 +18,9 @@ import yaml
 
 from . import params
 
-#: the schema shipped with the workflow (repository layout: src/tpmsflow/ -> ../../workflow/schemas)
-SCHEMA_PATH = Path(__file__).resolve().parents[2] / "workflow" / "schemas" / "config.schema.yaml"
+#: the schema, shipped inside the package (package data: found the same way by an editable install,
+#: a wheel and the Snakefile)
+SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "config.schema.yaml"
 
 
 class ConfigError(ValueError):

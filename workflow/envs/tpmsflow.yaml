@@ -5,14 +5,14 @@ channels:
   - nodefaults
 dependencies:
   - python >=3.11
-  - numpy >=1.26
-  - numba >=0.59
+  - numpy >=1.26,<2.5
+  - numba >=0.59,<0.69
+  - llvmlite >=0.42,<0.51
   - scipy >=1.11
-  - xarray >=2023.12
+  - xarray >=2023.12,<2027
   - netcdf4 >=1.6.5
   - matplotlib-base >=3.8
   - pyyaml >=6.0
-  - tqdm >=4.66
   - jsonschema >=4.20
   - pip
   - pip:
