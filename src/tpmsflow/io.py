@@ -5,12 +5,11 @@ from __future__ import annotations
 import datetime as _dt
 import os
 import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from . import __version__, atomic
 
 #: the study this project reproduces (global ``references`` attribute)
 REFERENCES = (
@@ -49,22 +48,17 @@ def provenance_attrs(title: str, **extra) -> dict:
 
 
 def write_netcdf(ds, path: str | os.PathLike) -> Path:
-    """Write an xarray Dataset to ``path`` atomically: a temporary file in the same folder, then rename.
+    """Write an xarray Dataset to ``path`` atomically (:mod:`tpmsflow.atomic`): a temporary file in
+    the same folder with the umask's permissions, flushed to disk, then renamed.
 
     A reader (or Snakemake) never sees a partially written file under ``path``; on any error the
-    temporary file is removed and the exception propagates.
+    temporary file is removed, a previous ``path`` is left as it was, and the exception propagates
+    (a failed write, e.g. a full disk, as :class:`tpmsflow.atomic.WriteError` naming ``path``).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        ds.to_netcdf(tmp, engine="netcdf4")
-        os.replace(tmp, path)
-    except BaseException:
+    with atomic.writing(path) as tmp:
         try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+            ds.to_netcdf(tmp, engine="netcdf4")
+        except RuntimeError as exc:  # the netCDF library's errors ("NetCDF: HDF error", ...)
+            raise atomic.WriteError(path, exc) from exc
     return path

@@ -579,12 +579,11 @@ class Simulation:
 
         Resuming with :meth:`Simulation.load` continues bitwise identically to an uninterrupted run.
         """
-        import os
-        import tempfile
         from pathlib import Path
 
+        from .. import atomic
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         data = {f"a_{k}": getattr(self, k) for k in _CKPT_ARRAYS}
         data.update({f"s_{k}": np.asarray(getattr(self, k)) for k in _CKPT_SCALARS})
         data["gone_pid"] = np.concatenate(self._gone_pid) if self._gone_pid else np.zeros(0, INDEX)
@@ -598,17 +597,10 @@ class Simulation:
             data[f"o_{k}"] = np.asarray(getattr(self, k))
         for k, v in (extra or {}).items():
             data[f"x_{k}"] = np.asarray(v)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        os.close(fd)
-        try:
-            with open(tmp, "wb") as fh:
-                np.savez(fh, **data)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)  # the previous checkpoint stays until this one is complete
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        # a temporary file with the umask's mode, flushed, renamed: the previous checkpoint stays
+        # until this one is complete (tpmsflow.atomic)
+        with atomic.writing(path) as tmp, open(tmp, "wb") as fh:
+            np.savez(fh, **data)
         return path
 
     @classmethod
