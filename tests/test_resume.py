@@ -71,7 +71,7 @@ def run_child(cell_file, out, ckpt, interval):
                             stderr=subprocess.STDOUT, text=True)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL], ids=["SIGTERM", "SIGINT", "SIGKILL"])
 def test_killed_run_resumes_identically(cell_file, tmp_path, sig):
     cell = load(cell_file)
     ref = run_discharge(cell, settings_for(), 35e3, log=lambda m: None)
@@ -85,8 +85,9 @@ def test_killed_run_resumes_identically(cell_file, tmp_path, sig):
     assert proc.poll() is None, "the child finished before it could be interrupted"
     os.kill(proc.pid, sig)
     text = proc.communicate(timeout=120)[0]
-    if sig == signal.SIGTERM:
-        assert proc.returncode == 143 and "checkpoint written" in text
+    if sig in (signal.SIGTERM, signal.SIGINT):  # Ctrl-C checkpoints like a scheduler's SIGTERM
+        assert proc.returncode == 128 + sig, text
+        assert f"{signal.Signals(sig).name} received: checkpoint written" in text
     assert not out.exists() and ckpt.exists()
 
     logs = []
@@ -119,6 +120,10 @@ def test_foreign_and_corrupted_checkpoints_start_over(cell_file, tmp_path):
     ds = run_discharge(cell, s, 0.0, log=logs.append, checkpoint=ckpt)
     assert any("refusing checkpoint" in m and "cannot read" in m for m in logs)
     assert not ckpt.exists()
+    # set aside, not deleted (a checkpoint refused after a config changed and back is not lost)
+    kept = ckpt.with_name(ckpt.name + ".refused")
+    assert kept.read_bytes() == b"PK\x03\x04 not a checkpoint"
+    assert any(f"kept as {kept}" in m for m in logs)
 
 
 def test_particle_dumps(cell_file, tmp_path):

@@ -94,14 +94,61 @@ def _histograms(sim, settings: dict, d: float, weight: float):
 
 
 class Interrupted(SystemExit):
-    """Raised after SIGTERM once the checkpoint is written (exit status 143, as SIGTERM's)."""
+    """Raised after SIGTERM or SIGINT (Ctrl-C) once the checkpoint is written (exit status 128 +
+    the signal's number: 143 for SIGTERM, 130 for SIGINT, as if the signal had ended the process)."""
 
-    def __init__(self, path):
-        super().__init__(143)
+    def __init__(self, path, signum=15):
+        import signal
+
+        super().__init__(128 + int(signum))
         self.path = path
+        self.signal_name = signal.Signals(signum).name
 
     def __str__(self):
-        return f"SIGTERM: checkpoint written to {self.path}; run the job again to resume"
+        return f"{self.signal_name}: checkpoint written to {self.path}; run the job again to resume"
+
+
+def remaining_particle_steps(n_free: float, outflow_per_step: float, steps_left: float) -> float:
+    """Particle-steps still to come when ``n_free`` particles are in and leave at
+    ``outflow_per_step`` (>= 0) for ``steps_left`` steps: linearly to empty, none after."""
+    n, r, S = max(float(n_free), 0.0), max(float(outflow_per_step), 0.0), max(float(steps_left), 0.0)
+    if r <= 0.0 or n / r >= S:
+        return n * S - 0.5 * r * S * S
+    return 0.5 * n * (n / r)
+
+
+class EtaEstimator:
+    """Remaining wall time of a discharge from the work actually left, not from a constant cost
+    per step: a step costs about as much as the free particles it moves, and they leave.
+
+    From the last ``window`` progress points: the recent cost [s] per particle-step, and the recent
+    outflow [particles per step], with which the free particles are projected linearly to empty
+    (:func:`remaining_particle_steps`). An early stop (arrest) ends a run sooner than this says.
+    """
+
+    def __init__(self, window: int = 4):
+        from collections import deque
+
+        self.points = deque(maxlen=window + 1)
+
+    def update(self, wall: float, particle_steps: int, step: int, n_free: int) -> None:
+        self.points.append((float(wall), int(particle_steps), int(step), int(n_free)))
+
+    def estimate(self, n_total: int):
+        """(seconds left, particle-steps left, seconds per particle-step); NaN where unknown."""
+        nan = float("nan")
+        if len(self.points) < 2:
+            return nan, nan, nan
+        (w0, p0, s0, n0), (w1, p1, s1, n1) = self.points[0], self.points[-1]
+        if s1 <= s0:
+            return nan, nan, nan
+        if n1 == 0:
+            return 0.0, 0.0, nan
+        if p1 <= p0:
+            return nan, nan, nan
+        cost = (w1 - w0) / (p1 - p0)
+        work = remaining_particle_steps(n1, (n0 - n1) / (s1 - s0), n_total - s1)
+        return cost * work, work, cost
 
 
 def _run_key(cell: xr.Dataset, settings: dict, k_c: float) -> str:
@@ -132,10 +179,15 @@ class _Checkpointer:
         self.path = Path(path) if path else None
         self.interval, self.key, self.log = float(interval), key, log
         self.last = _time.perf_counter()
-        self.term = False
+        self.term = None  # the signal number once SIGTERM or SIGINT arrived
+        self.written_by = None  # the code revision of the checkpoint resumed from
 
-    # -- SIGTERM -----------------------------------------------------------------------------
+    # -- SIGTERM, SIGINT ---------------------------------------------------------------------
     def sigterm_guard(self):
+        """While the run goes, SIGTERM (a scheduler's stop, ``scancel``) and SIGINT (Ctrl-C) both
+        ask for a checkpoint at the next callback, then :class:`Interrupted`; a second SIGINT
+        while waiting for it interrupts at once (KeyboardInterrupt; the last periodic checkpoint
+        stays, as every write is atomic)."""
         import contextlib
         import signal
         import threading
@@ -146,13 +198,16 @@ class _Checkpointer:
         @contextlib.contextmanager
         def guard():
             def handler(signum, frame):
-                self.term = True  # acted on at the next callback, at a consistent state
+                if self.term is not None and signum == signal.SIGINT:
+                    raise KeyboardInterrupt
+                self.term = signum  # acted on at the next callback, at a consistent state
 
-            old = signal.signal(signal.SIGTERM, handler)
+            old = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
             try:
                 yield
             finally:
-                signal.signal(signal.SIGTERM, old)
+                for s, h in old.items():
+                    signal.signal(s, h)
 
         return guard()
 
@@ -160,16 +215,27 @@ class _Checkpointer:
     def maybe_save(self, sim, rec, loop, wall0):
         if self.path is None:
             return
+        import signal
+
+        from .atomic import WriteError
+
         now = _time.perf_counter()
-        if self.term or now - self.last >= self.interval:
-            self.save(sim, rec, loop, wall0)
+        if self.term is not None or now - self.last >= self.interval:
+            try:
+                self.save(sim, rec, loop, wall0)
+            except WriteError as exc:  # a full disk: the previous checkpoint is intact
+                if self.term is not None:
+                    raise
+                self.log(f"checkpoint not written ({exc}); the run goes on")
             self.last = now
-            if self.term:
-                self.log(f"SIGTERM received: checkpoint written to {self.path} at step {sim.step}")
-                raise Interrupted(self.path)
+            if self.term is not None:
+                name = signal.Signals(self.term).name
+                self.log(f"{name} received: checkpoint written to {self.path} at step {sim.step}; "
+                         f"run the job again to resume")
+                raise Interrupted(self.path, self.term)
 
     def save(self, sim, rec, loop, wall0):
-        extra = {"run_key": np.asarray(self.key)}
+        extra = {"run_key": np.asarray(self.key), "git_revision": np.asarray(io.git_revision())}
         for name in self._REC_ARRAYS:
             extra[f"rec_{name}"] = getattr(rec, name)
         extra["loop"] = np.array([loop["k"], loop["last_exit_step"], loop["last_evacuated"]], np.int64)
@@ -193,6 +259,7 @@ class _Checkpointer:
             sim, extra = engine.Simulation.load(self.path, n_threads=self.threads)
             if str(extra.get("run_key", "")) != self.key:
                 raise engine.CheckpointError("it belongs to another run (cell, settings or k_c differ)")
+            written_by = str(extra.get("git_revision", "unknown"))
             for name in self._REC_ARRAYS:
                 getattr(rec, name)[...] = extra[f"rec_{name}"]
             k, les, lev = (int(v) for v in extra["loop"])
@@ -203,13 +270,25 @@ class _Checkpointer:
                 rec.hists[j] = {key[len(pre):]: (v.item() if v.ndim == 0 else v)
                                 for key, v in extra.items() if key.startswith(pre)}
         except (engine.CheckpointError, KeyError, ValueError) as exc:
-            self.log(f"refusing checkpoint {self.path}: {exc}; starting over")
-            self.remove()
+            kept = self.set_aside()
+            self.log(f"refusing checkpoint {self.path}: {exc}; kept as {kept}; starting over")
             return None
         loop.update(k=k, last_exit_step=les, last_evacuated=lev,
                     wall_before=float(extra["wall_before"]))
         self.log(f"resumed from checkpoint {self.path} at step {sim.step} (t = {sim.time:.6g} s)")
+        here = io.git_revision()
+        if written_by != here:
+            # same layout, cell, settings and k_c: resumed; the run file records both revisions
+            self.log(f"note: the checkpoint was written by code revision {written_by}, this is {here}")
+        self.written_by = written_by
         return sim
+
+    def set_aside(self):
+        """Move a refused checkpoint to ``<name>.refused`` (replacing an older one there): it is
+        not loaded again, and not lost if it was refused by mistake (a config changed and back)."""
+        kept = self.path.with_name(self.path.name + ".refused")
+        os.replace(self.path, kept)
+        return kept
 
     def remove(self):
         if self.path is not None:
@@ -270,12 +349,12 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
     resolved config of the run) is recorded in the output's attributes. Returns the run Dataset.
 
     ``checkpoint``: path of a checkpoint file (``.npz``). Every ``checkpoint_interval`` seconds
-    of wall time, and on SIGTERM (then the run exits with :class:`Interrupted`), the complete
+    of wall time, and on SIGTERM or SIGINT (then the run exits with :class:`Interrupted`), the complete
     state is written there atomically (engine state with contact histories and exit records,
     sample buffers, loop position). If the file exists at start and belongs to this run (same
     cell, settings and k_c, same layout), the run resumes from it and its outputs are identical
-    to an uninterrupted run's; a foreign or corrupted checkpoint is refused with a message and
-    the run starts over. The file is removed when the run completes.
+    to an uninterrupted run's; a foreign or corrupted checkpoint is refused with a message, moved
+    to ``<name>.refused``, and the run starts over. The file is removed when the run completes.
 
     ``dump_dir``: where particle dumps go when ``settings["dump_every_samples"]`` > 0
     (:mod:`tpmsflow.dumps`: the shell once, the powder every that many samples).
@@ -315,6 +394,9 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
         sim = resumed
         n0 = int(sim.n_initial_free)
 
+    eta = EtaEstimator()
+    eta.update(_time.perf_counter(), sim.particle_steps, sim.step, sim.n_free)
+
     def progress(s, force=False):
         ckpt.maybe_save(s, rec, loop, wall0)
         now = _time.perf_counter()
@@ -323,13 +405,14 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
         last_log[0] = now
         el = now - wall0 + loop["wall_before"]
         rate = s.particle_steps / el if el > 0 else float("nan")
-        done = s.step / n_total if n_total else 1.0
-        eta = el * (1 - done) / done if done > 0 else float("nan")
+        eta.update(now, s.particle_steps, s.step, s.n_free)
+        left, work, _ = eta.estimate(n_total)
         ret = s.n_inside / n0 if n0 else 0.0
         asleep = f"asleep = {s.n_asleep}  " if getattr(s, "sleep_steps", 0) else ""
         log(f"t* = {s.time / T:7.3f}  (step {s.step}/{n_total})  retention = {ret:.4f}  "
             f"inside = {s.n_inside}  {asleep}{rate:.3g} particle-steps/s  elapsed {_fmt_hms(el)}  "
-            f"ETA {_fmt_hms(eta)}")
+            f"ETA {_fmt_hms(left)} ({work:.3g} particle-steps left at the recent cost, powder "
+            f"projected at the recent outflow)")
 
     dump_every = int(settings.get("dump_every_samples", 0) or 0)
     box = ((-0.5 * L,) * 3, (0.5 * L,) * 3)
@@ -425,6 +508,8 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
         hostname=os.uname().nodename,
     )
     ds.attrs["resumed_from_checkpoint"] = int(resumed is not None)
+    if ckpt.written_by is not None:
+        ds.attrs["checkpoint_git_revision"] = ckpt.written_by
     ckpt.remove()
     log(f"done: {stop_reason}, final retention {ds['retention'].values[-1]:.4f}, wall {_fmt_hms(wall)}, "
         f"{rate:.3g} particle-steps/s")
