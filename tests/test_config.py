@@ -88,6 +88,11 @@ BAD = {
     "cross-key: snapshot after the end": ({"run": {"duration": 0.01}}, "snapshots_t_star"),
     "cross-key: figure k_c not swept": ({"k_c": [0], "figures": {"detail_k_c": [35]}}, "figures.detail_k_c[0]"),
     "cross-key: shell thicker than the cell": ({"L_over_d": 8, "shell": {"thickness_over_d": 4}}, "shell.thickness_over_d"),
+    # NaN passes every JSON-Schema bound (issue 31: accepted before)
+    "NaN (dt)": ({"run": {"dt": float("nan")}}, "run.dt"),
+    "NaN (phi)": ({"particle": {"phi": float("nan")}}, "particle.phi"),
+    "NaN in a list (k_c)": ({"k_c": [0, float("nan")]}, "k_c[1]"),
+    "NaN (L_over_d)": ({"L_over_d": float("nan")}, "L_over_d"),
 }
 
 

@@ -23,6 +23,13 @@ from . import params
 SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "config.schema.yaml"
 
 
+#: ``run`` keys that only size or watch a job (threads, the throughput assumed for its runtime,
+#: how often it checkpoints and logs): they change no result, so the workflow keeps them out of
+#: every job's params and recorded config (changing them re-runs nothing); the job reads them
+#: from the config itself
+BOOKKEEPING_RUN_KEYS = ("threads", "expected_particle_steps_per_s", "checkpoint_interval", "progress_interval")
+
+
 class ConfigError(ValueError):
     """A configuration value is missing, unknown, of the wrong type or out of range."""
 
@@ -59,6 +66,19 @@ def _message(err) -> str:
     if err.validator == "type":
         return f"config key {_key(path)!r}: {err.instance!r} is not of type {err.validator_value!r}"
     return f"config key {_key(path)!r}: {err.message}"
+
+
+def _refuse_non_finite(value, path=()) -> None:
+    """NaN passes every JSON-Schema bound (each comparison with it is false): refused here, and
+    infinities with it, naming the key."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _refuse_non_finite(v, path + (k,))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _refuse_non_finite(v, path + (i,))
+    elif isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"config key {_key(list(path))!r}: {value!r} is not a finite number; give a value")
 
 
 def _duration_s(cfg: dict, value: float) -> float:
@@ -104,6 +124,7 @@ def validate(cfg: dict, schema: dict | str | Path | None = None) -> dict:
     if not isinstance(cfg, dict):
         raise ConfigError(f"config must be a mapping, got {type(cfg).__name__}")
     _fill_defaults(cfg, schema)
+    _refuse_non_finite(cfg)
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(cfg), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
     if errors:
