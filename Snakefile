@@ -11,6 +11,8 @@
 from snakemake.utils import min_version
 
 from tpmsflow.config import validate
+from snakemake.logging import logger
+from tpmsflow.integrity import set_aside_damaged
 
 min_version("8.0")
 
@@ -22,6 +24,13 @@ validate(config)
 
 
 include: "workflow/rules/common.smk"
+
+
+# a damaged packing, cell or run file (truncated, failing its checksums, NaN, another L) is moved
+# to <name>.corrupt with a message naming it, so that this invocation re-runs its producer
+# (tpmsflow.integrity); jobs on a cluster node skip it (they check their own inputs)
+if workflow.is_main_process:
+    set_aside_damaged(d=config["particle"]["diameter"], log=logger.warning)
 
 
 wildcard_constraints:

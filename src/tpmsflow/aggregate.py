@@ -39,10 +39,9 @@ def crossing_time(t: np.ndarray, r: np.ndarray, level: float) -> float:
 
 
 def _open(paths: Iterable) -> list[xr.Dataset]:
-    out = []
-    for p in paths:
-        with xr.open_dataset(p) as ds:
-            out.append(ds.load())
+    from .integrity import read_input
+
+    out = [read_input(p, "run") for p in paths]  # a damaged run file named, with what to do
     if not out:
         raise ValueError("no run files to aggregate")
     return out

@@ -56,9 +56,17 @@ def write_netcdf(ds, path: str | os.PathLike) -> Path:
     (a failed write, e.g. a full disk, as :class:`tpmsflow.atomic.WriteError` naming ``path``).
     """
     path = Path(path)
+    # Fletcher-32 checksums on every numeric array: a file damaged on disk fails to read
+    # (tpmsflow.integrity) instead of giving wrong numbers
+    encoding = {}
+    for name, var in ds.variables.items():
+        if var.ndim >= 1 and var.size > 0 and var.dtype.kind in "biuf":
+            enc = {k: v for k, v in var.encoding.items()
+                   if k not in ("source", "original_shape", "preferred_chunks", "contiguous", "chunksizes")}
+            encoding[name] = dict(enc, fletcher32=True)
     with atomic.writing(path) as tmp:
         try:
-            ds.to_netcdf(tmp, engine="netcdf4")
+            ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
         except RuntimeError as exc:  # the netCDF library's errors ("NetCDF: HDF error", ...)
             raise atomic.WriteError(path, exc) from exc
     return path

@@ -278,8 +278,9 @@ def collect(plan_: Plan, paths: dict, open_run=None) -> xr.Dataset:
     """
     if open_run is None:
         def open_run(p):
-            with xr.open_dataset(p) as ds:
-                return ds.load()
+            from .integrity import read_input
+
+            return read_input(p, "run")
     st = plan_.study
     grid = _t_grid(st)
     geoms, kcs, seeds = list(st["geometries"]), [float(k) for k in st["k_c"]], [int(s) for s in st["seeds"]]

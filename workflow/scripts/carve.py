@@ -3,17 +3,14 @@
 import logging
 import time
 
-import xarray as xr
-
-from tpmsflow import io, tpms
+from tpmsflow import integrity, io, tpms
 
 logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, format="%(asctime)s %(message)s")
 log = logging.getLogger("carve")
 
 p = snakemake.params
 t0 = time.perf_counter()
-with xr.open_dataset(snakemake.input.packing) as packing_ds:
-    packing_ds = packing_ds.load()
+packing_ds = integrity.read_input(snakemake.input.packing, "packing", d=snakemake.config["particle"]["diameter"])
 cell = tpms.carve(packing_ds, p.geometry, p.rule, p.thickness, p.side)
 io.write_netcdf(cell, snakemake.output[0])
 log.info(

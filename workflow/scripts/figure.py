@@ -3,9 +3,7 @@
 import logging
 
 import matplotlib
-import xarray as xr
-
-from tpmsflow import plotting
+from tpmsflow import integrity, plotting
 
 logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, format="%(asctime)s %(message)s")
 matplotlib.rc_file(snakemake.input.rc)
@@ -18,7 +16,6 @@ PLOTS = {
     "figure_contact_histograms": lambda ds, p: plotting.plot_contact_histograms(ds, p.geometry, p.k_c),
 }
 
-with xr.open_dataset(snakemake.input.data) as ds:
-    fig = PLOTS[snakemake.rule](ds.load(), snakemake.params)
+fig = PLOTS[snakemake.rule](integrity.read_input(snakemake.input.data), snakemake.params)
 plotting.save(fig, snakemake.output.png, snakemake.output.pdf)
 logging.info("wrote %s and %s", snakemake.output.png, snakemake.output.pdf)
