@@ -183,6 +183,83 @@ def test_threads_change_reruns_nothing(sweep, tmp_path):
     assert "Nothing to be done" in out, out
 
 
+def test_bookkeeping_change_reruns_nothing(sweep, tmp_path):
+    """Wall-clock bookkeeping (how often a run checkpoints and logs, the throughput assumed for its
+    runtime) changes no result: no job re-runs (issue 31.3; every discharge re-ran before)."""
+    cfg = yaml.safe_load(TEST_CONFIG.read_text())
+    cfg["run"].update(checkpoint_interval=1234.0, progress_interval=17.0, expected_particle_steps_per_s=5.0e5)
+    changed = tmp_path / "bookkeeping.yaml"
+    changed.write_text(yaml.safe_dump(cfg))
+    out = snakemake("-n", workdir=sweep, configfile=changed).out
+    assert "Nothing to be done" in out, out
+    # still recorded in each run file, as the job used them (not among its params)
+    with xr.open_dataset(next((sweep / "results" / "runs").glob("*.nc"))) as ds:
+        recorded = yaml.safe_load(ds.attrs["config"])
+    assert {"threads", "checkpoint_interval", "progress_interval"} <= set(recorded)
+    assert not {"checkpoint_interval", "progress_interval"} & set(recorded["run"])
+
+
+def test_damaged_run_file_is_set_aside_and_rebuilt(sweep):
+    """A truncated intermediate is named, moved to <name>.corrupt and rebuilt by the same
+    invocation (issue 31.4; before, every rerun failed on a raw netCDF error until the file was
+    found and deleted by hand)."""
+    victim = sweep / "results" / "runs" / "schwarz_p_kc0_L12_seed1.nc"
+    victim.write_bytes(victim.read_bytes()[:4000])
+    dry = snakemake("-n", workdir=sweep)
+    assert "schwarz_p_kc0_L12_seed1.nc cannot be read" in dry.out and "moved to" in dry.out, dry.out
+    assert (victim.parent / (victim.name + ".corrupt")).exists()
+    counts = job_counts(dry.out)
+    assert counts["discharge"] == 1 and "carve" not in counts
+    snakemake(workdir=sweep)
+    with xr.open_dataset(victim) as ds:
+        assert ds["retention"].values[0] == 1.0
+    assert "Nothing to be done" in snakemake("-n", workdir=sweep).out
+
+
+def test_ctrl_c_checkpoints_and_the_resumed_log_appends(tmp_path):
+    """Ctrl-C (SIGINT to Snakemake's process group) writes the discharge's checkpoint; the next
+    invocation resumes from it and its log lines follow the interrupted attempt's (issue 31.6)."""
+    cfg = yaml.safe_load(TEST_CONFIG.read_text())
+    cfg["geometries"] = ["schwarz_p"]
+    cfg["k_c"] = [0]
+    cfg["run"].update(duration=1.5, progress_interval=0.1, checkpoint_interval=3600)
+    cfg["early_stop"] = {"enabled": False}
+    cfg_file = tmp_path / "long.yaml"
+    cfg_file.write_text(yaml.safe_dump(cfg))
+    wd = tmp_path / "wd"
+    target = "results/runs/schwarz_p_kc0_L12_seed1.nc"
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--cores", "1", "--configfile",
+           str(cfg_file), "--directory", str(wd), target]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    log = wd / "logs" / "discharge" / "schwarz_p_kc0_L12_seed1.log"
+    try:
+        deadline = time.monotonic() + 1800
+        while time.monotonic() < deadline:
+            if log.exists() and log.read_text().count("t* =") >= 2:
+                break
+            if proc.poll() is not None:
+                pytest.fail("snakemake finished before it could be interrupted")
+            time.sleep(0.5)
+        else:
+            pytest.fail("discharge never reported progress")
+        os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
+        proc.wait(timeout=600)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    first = log.read_text()
+    assert "SIGINT received: checkpoint written" in first, first
+    assert (wd / "results" / "checkpoints" / "schwarz_p_kc0_L12_seed1.npz").exists()
+    assert not (wd / target).exists()
+    snakemake(target, workdir=wd, configfile=cfg_file, timeout=1800)
+    text = log.read_text()
+    assert text.startswith(first), "the resumed job's log replaced the interrupted one's"
+    assert "resumed from checkpoint" in text[len(first):]
+    with xr.open_dataset(wd / target) as ds:
+        assert ds.attrs["resumed_from_checkpoint"] == 1
+
+
 def test_killed_discharge_leaves_nothing_complete(tmp_path):
     cfg = yaml.safe_load(TEST_CONFIG.read_text())
     cfg["geometries"] = ["schwarz_p"]

@@ -5,7 +5,7 @@ import math
 import re
 from pathlib import Path
 
-from tpmsflow.config import kc_label, run_settings
+from tpmsflow.config import BOOKKEEPING_RUN_KEYS, kc_label, run_settings
 from tpmsflow import speed_vs_error as sve
 
 GEOMETRIES = list(config["geometries"])
@@ -126,9 +126,11 @@ def get_kc_si(wildcards):
 
 
 def get_run_settings(wildcards):
-    """Resolved SI settings of one discharge run (threads come from the rule's threads)."""
+    """Resolved SI settings of one discharge run, less the bookkeeping (threads come from the
+    rule's threads, progress_interval from the config: neither may re-run a job)."""
     settings = run_settings(config)
-    settings.pop("threads")
+    for key in ("threads", "progress_interval"):
+        settings.pop(key)
     return sort_keys(settings)
 
 
@@ -148,14 +150,11 @@ def get_run_config(wildcards):
 
 
 def run_record(cfg, wildcards, k_c, **extra):
-    """A run's recorded config: ``cfg`` without the run keys that only size the job (threads,
-    assumed throughput), plus the case (geometry, k_c [kJ m-3], seed) and ``extra``."""
+    """A run's recorded config: ``cfg`` without the run keys that only size or watch the job
+    (BOOKKEEPING_RUN_KEYS: the job adds back what it used), plus the case (geometry, k_c
+    [kJ m-3], seed) and ``extra``."""
     cfg = dict(cfg)
-    cfg["run"] = {
-        k: v
-        for k, v in cfg["run"].items()
-        if k not in ("threads", "expected_particle_steps_per_s")
-    }
+    cfg["run"] = {k: v for k, v in cfg["run"].items() if k not in BOOKKEEPING_RUN_KEYS}
     cfg.update(geometry=wildcards.geometry, k_c=k_c, seed=int(wildcards.seed), **extra)
     return sort_keys(cfg)
 
@@ -205,7 +204,8 @@ def sve_cell(wildcards):
 
 def sve_settings(wildcards):
     settings = run_settings(SVE_CONFIGS[wildcards.setting])
-    settings.pop("threads")
+    for key in ("threads", "progress_interval"):
+        settings.pop(key)
     return sort_keys(settings)
 
 

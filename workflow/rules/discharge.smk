@@ -11,7 +11,6 @@ rule discharge:
         settings=get_run_settings,
         run_config=get_run_config,
         checkpoint="results/checkpoints/{geometry}_kc{kc}_L{L}_seed{seed}.npz",
-        checkpoint_interval=config["run"]["checkpoint_interval"],
         dump_dir="results/dumps/{geometry}_kc{kc}_L{L}_seed{seed}",
     log:
         "logs/discharge/{geometry}_kc{kc}_L{L}_seed{seed}.log",

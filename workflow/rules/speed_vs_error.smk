@@ -13,7 +13,6 @@ rule sve_discharge:
         settings=sve_settings,
         run_config=sve_run_config,
         checkpoint="results/checkpoints/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}.npz",
-        checkpoint_interval=config["run"]["checkpoint_interval"],
         dump_dir="results/dumps/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}",
     log:
         "logs/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}.log",
@@ -41,6 +40,7 @@ rule speed_vs_error:
         config={k: v for k, v in config.items()},
     log:
         "logs/speed_vs_error/aggregate.log",
+    localrule: True
     threads: 1
     resources:
         runtime=10,
