@@ -1,4 +1,5 @@
-# The sweep's two products, from every run of the config.
+# The sweep's two products, from every run of the config. Local rules: on a cluster they run
+# where Snakemake runs (seconds of reading, no cluster job each).
 
 
 rule aggregate_retention:
@@ -12,6 +13,7 @@ rule aggregate_retention:
         "logs/aggregate/retention.log",
     benchmark:
         "benchmarks/aggregate/retention.tsv"
+    localrule: True
     threads: 1
     resources:
         runtime=10,
@@ -33,6 +35,7 @@ rule aggregate_kinematics:
         "logs/aggregate/kinematics.log",
     benchmark:
         "benchmarks/aggregate/kinematics.tsv"
+    localrule: True
     threads: 1
     resources:
         runtime=10,

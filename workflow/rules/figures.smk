@@ -1,4 +1,5 @@
-# The paper's figures (SPEC section 5), PNG and PDF, from the aggregated products.
+# The paper's figures (SPEC section 5), PNG and PDF, from the aggregated products. Local rules:
+# on a cluster they run where Snakemake runs, not as a cluster job each.
 
 
 rule figure_retention_vs_time:
@@ -14,6 +15,7 @@ rule figure_retention_vs_time:
         "logs/figures/retention_vs_time_{geometry}.log",
     benchmark:
         "benchmarks/figures/retention_vs_time_{geometry}.tsv"
+    localrule: True
     threads: 1
     resources:
         runtime=5,
@@ -37,6 +39,7 @@ rule figure_retention_by_geometry:
         "logs/figures/retention_by_geometry_kc{kc}.log",
     benchmark:
         "benchmarks/figures/retention_by_geometry_kc{kc}.tsv"
+    localrule: True
     threads: 1
     resources:
         runtime=5,
@@ -58,6 +61,7 @@ rule figure_retention_vs_kc:
         "logs/figures/retention_vs_kc.log",
     benchmark:
         "benchmarks/figures/retention_vs_kc.tsv"
+    localrule: True
     threads: 1
     resources:
         runtime=5,
@@ -82,6 +86,7 @@ rule figure_kinematics:
         "logs/figures/kinematics_{geometry}_kc{kc}.log",
     benchmark:
         "benchmarks/figures/kinematics_{geometry}_kc{kc}.tsv"
+    localrule: True
     threads: 1
     resources:
         runtime=5,
@@ -106,6 +111,7 @@ rule figure_contact_histograms:
         "logs/figures/contact_histograms_{geometry}_kc{kc}.log",
     benchmark:
         "benchmarks/figures/contact_histograms_{geometry}_kc{kc}.tsv"
+    localrule: True
     threads: 1
     resources:
         runtime=5,
