@@ -151,3 +151,27 @@ def test_particle_dumps(cell_file, tmp_path):
     names = {a.get("Name") for a in piece.find("PointData")}
     assert names == {"id", "kind", "radius", "velocity", "force"}
     assert int(piece.get("NumberOfPoints")) >= int(ds["n_inside"][-1])
+
+
+def test_checkpoint_of_another_code_revision_resumes_with_a_note(cell_file, tmp_path):
+    """Same layout, cell, settings and k_c, written by another code revision: resumed (the
+    layout is the contract), the log says so and the run file records the revision."""
+    cell = load(cell_file)
+    s = settings_for()
+    s["duration"] = 0.2 * s["duration"]
+    ckpt = tmp_path / "c.npz"
+    proc = run_child(cell_file, tmp_path / "x.nc", ckpt, 0.0)
+    while not ckpt.exists() and proc.poll() is None:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    proc.kill()
+    proc.wait()
+    with np.load(ckpt) as z:
+        data = dict(z)
+    assert "x_git_revision" in data
+    data["x_git_revision"] = np.asarray("0123456789ab-elsewhere")
+    np.savez(ckpt, **data)
+    logs = []
+    ds = run_discharge(cell, settings_for(), 35e3, log=logs.append, checkpoint=ckpt)
+    assert any("written by code revision 0123456789ab-elsewhere" in m for m in logs), logs
+    assert ds.attrs["checkpoint_git_revision"] == "0123456789ab-elsewhere"
