@@ -157,8 +157,6 @@ def test_checkpoint_of_another_code_revision_resumes_with_a_note(cell_file, tmp_
     """Same layout, cell, settings and k_c, written by another code revision: resumed (the
     layout is the contract), the log says so and the run file records the revision."""
     cell = load(cell_file)
-    s = settings_for()
-    s["duration"] = 0.2 * s["duration"]
     ckpt = tmp_path / "c.npz"
     proc = run_child(cell_file, tmp_path / "x.nc", ckpt, 0.0)
     while not ckpt.exists() and proc.poll() is None:
