@@ -89,12 +89,16 @@ def test_killed_run_resumes_identically(cell_file, tmp_path, sig):
         assert proc.returncode == 128 + sig, text
         assert f"{signal.Signals(sig).name} received: checkpoint written" in text
     assert not out.exists() and ckpt.exists()
+    # a save killed mid-way leaves a hidden temporary file; the resume removes it
+    (tmp_path / f".{ckpt.name}.abc123.tmp").write_bytes(b"half a checkpoint")
 
     logs = []
     ds = run_discharge(cell, settings_for(), 35e3, log=logs.append, checkpoint=ckpt)
     assert any("resumed from checkpoint" in line for line in logs)
     assert ds.attrs["resumed_from_checkpoint"] == 1
     assert not ckpt.exists()  # removed once the run is complete
+    assert not list(tmp_path.glob(".*.tmp"))
+    assert any("unfinished checkpoint write" in line for line in logs)
     xr.testing.assert_identical(strip(ds), strip(ref))
 
 

@@ -45,6 +45,13 @@ def temp_beside(path: str | os.PathLike) -> Path:
     return Path(tmp)
 
 
+def leftovers(path: str | os.PathLike) -> list[Path]:
+    """Temporary files of earlier writes of ``path`` that never finished (a kill -9, a power
+    loss): ``.<name>.*.tmp`` beside it. Only the one writer of ``path`` may remove them."""
+    path = Path(path)
+    return sorted(path.parent.glob(f".{path.name}.*.tmp")) if path.parent.is_dir() else []
+
+
 def fsync(path: str | os.PathLike) -> None:
     """Flush ``path``'s data to disk (a full disk shows here, not after the rename)."""
     fd = os.open(path, os.O_RDONLY)

@@ -251,7 +251,17 @@ class _Checkpointer:
 
     def resume(self, engine, rec, loop):
         """Load the checkpoint into ``rec``/``loop``; return the engine Simulation or None."""
-        if self.path is None or not self.path.exists():
+        if self.path is None:
+            return None
+        from .atomic import leftovers
+
+        stale = leftovers(self.path)  # a save killed mid-way (kill -9): never read, removed
+        for tmp in stale:
+            tmp.unlink(missing_ok=True)
+        if stale:
+            self.log(f"removed {len(stale)} temporary file(s) of an unfinished checkpoint write "
+                     f"beside {self.path}")
+        if not self.path.exists():
             return None
         if engine is None:
             from . import dem as engine

@@ -47,6 +47,11 @@ def provenance_attrs(title: str, **extra) -> dict:
     return attrs
 
 
+#: encoding keys of a variable kept when its file is written (with Fletcher-32 added)
+_KEPT_ENCODING = ("dtype", "_FillValue", "zlib", "complevel", "shuffle", "compression", "endian",
+                  "units", "calendar", "scale_factor", "add_offset")
+
+
 def write_netcdf(ds, path: str | os.PathLike) -> Path:
     """Write an xarray Dataset to ``path`` atomically (:mod:`tpmsflow.atomic`): a temporary file in
     the same folder with the umask's permissions, flushed to disk, then renamed.
@@ -61,8 +66,9 @@ def write_netcdf(ds, path: str | os.PathLike) -> Path:
     encoding = {}
     for name, var in ds.variables.items():
         if var.ndim >= 1 and var.size > 0 and var.dtype.kind in "biuf":
-            enc = {k: v for k, v in var.encoding.items()
-                   if k not in ("source", "original_shape", "preferred_chunks", "contiguous", "chunksizes")}
+            # the variable's own encoding (explicit encoding replaces it), less what only describes
+            # where it was read from (source, chunking, its file's "coordinates")
+            enc = {k: v for k, v in var.encoding.items() if k in _KEPT_ENCODING}
             encoding[name] = dict(enc, fletcher32=True)
     with atomic.writing(path) as tmp:
         try:
