@@ -83,3 +83,18 @@ def test_full_disk_leaves_the_previous_file_and_names_the_target(tmp_path):
     assert f"could not write {target}" in proc.stdout and "previous file there is unchanged" in proc.stdout
     assert target.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["run.nc"], "a temporary file was left behind"
+
+
+def test_a_file_read_back_is_written_again_with_checksums(tmp_path):
+    """A Dataset loaded from a written file carries encodings of where it came from (source,
+    chunks, 'coordinates'); writing it (or a concatenation of such) again works and keeps the
+    Fletcher-32 checksums (aggregation does exactly this)."""
+    ds = xr.Dataset({"a": ("t", np.arange(3.0)), "n": ("t", np.arange(3))},
+                    coords={"t": [0.0, 1.0, 2.0], "t_star": ("t", [0.0, 0.1, 0.2]), "g": ((), "x")})
+    io.write_netcdf(ds, tmp_path / "one.nc")
+    with xr.open_dataset(tmp_path / "one.nc") as back:
+        back = back.load()
+    assert back["a"].encoding["fletcher32"] and "coordinates" in back["a"].encoding
+    io.write_netcdf(xr.concat([back, back], "t"), tmp_path / "two.nc")
+    with xr.open_dataset(tmp_path / "two.nc") as two:
+        assert two["a"].encoding["fletcher32"] and two.sizes["t"] == 6
