@@ -17,6 +17,12 @@ threads = min(snakemake.threads, numba.config.NUMBA_NUM_THREADS)
 if threads < snakemake.threads:
     log.warning("NUMBA_NUM_THREADS = %d: %d threads instead of the rule's %d", threads, threads, snakemake.threads)
 log.info("packing L = %g m, d = %g m, phi = %g, seed = %d", p.L, p.d, p.phi, p.seed)
-ds = packing.make_packing(p.L, p.d, p.phi, p.seed, n_threads=threads)
+try:
+    ds = packing.make_packing(p.L, p.d, p.phi, p.seed, n_threads=threads)
+except RuntimeError as exc:  # the relaxation did not converge: name the case and what to do
+    raise RuntimeError(
+        f"packing {snakemake.output[0]} (L = {p.L:g} m, phi = {p.phi}, seed = {p.seed}) failed: {exc}. "
+        f"Lower particle.phi (equal spheres jam near 0.64) or choose other seeds"
+    ) from exc
 packing.save_packing(ds, snakemake.output[0])
 log.info("%d particles, phi measured %s, %.1f s", ds.sizes["particle"], ds.attrs.get("phi_measured"), time.perf_counter() - t0)
