@@ -33,6 +33,24 @@ def test_profile_has_no_placeholders_and_requeues():
     assert prof["cores"] >= 64
 
 
+def smk_rules():
+    """Rule name -> its block of text, from workflow/rules/*.smk."""
+    rules = {}
+    for path in sorted((ROOT / "workflow" / "rules").glob("*.smk")):
+        parts = re.split(r"^rule (\w+):$", path.read_text(), flags=re.M)
+        rules.update({parts[i]: parts[i + 1] for i in range(1, len(parts) - 1, 2)})
+    return rules
+
+
+def test_aggregation_and_figures_are_local_rules_and_the_heavy_ones_are_not():
+    """(A dry run prints every job as "rule"; a cluster run prints these as "localrule", as the
+    one-node SLURM run of docs/slurm.md showed.)"""
+    rules = smk_rules()
+    local = {name for name, text in rules.items() if re.search(r"^\s+localrule: True$", text, re.M)}
+    assert {n for n in rules if n.startswith(("aggregate_", "figure_"))} | {"speed_vs_error"} <= local
+    assert not local & {"packing", "carve", "discharge", "sve_discharge"}
+
+
 def rule_blocks(out: str):
     """(kind, rule name, block text) of each job in a dry run's output."""
     parts = re.split(r"^(localrule|rule) (\w+):$", out, flags=re.M)
@@ -49,14 +67,6 @@ def test_dry_run_through_the_profile(tmp_path):
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
     blocks = rule_blocks(out)
-    kinds = {}
-    for kind, name, _ in blocks:
-        kinds.setdefault(name, set()).add(kind)
-    for name in ("aggregate_retention", "aggregate_kinematics", "figure_retention_vs_kc",
-                 "figure_retention_vs_time", "figure_kinematics"):
-        assert kinds[name] == {"localrule"}, (name, kinds[name])
-    for name in ("packing", "carve", "discharge"):
-        assert kinds[name] == {"rule"}, (name, kinds[name])
     discharge = next(text for kind, name, text in blocks if name == "discharge")
     assert re.search(rf"^\s+threads: {cfg['run']['threads']}$", discharge, re.M), discharge
     # the runtime resource is computed from these threads (common.smk estimate_discharge_runtime)
