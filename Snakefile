@@ -6,11 +6,13 @@
 # Default sweep: `snakemake --cores 2`; full study: `--configfile config/paper.yaml`;
 # on a cluster: `--profile profiles/slurm`. What each fidelity knob costs and changes:
 # `snakemake --cores 2 speed_vs_error` (results/speed_vs_error.{nc,md,png}). The config is checked against
-# workflow/schemas/config.schema.yaml before any job runs.
+# the package's schema (src/tpmsflow/schemas/config.schema.yaml) before any job runs.
 
 from snakemake.utils import min_version
 
 from tpmsflow.config import validate
+from snakemake.logging import logger
+from tpmsflow.integrity import set_aside_damaged
 
 min_version("8.0")
 
@@ -18,10 +20,17 @@ min_version("8.0")
 configfile: "config/config.yaml"
 
 
-validate(config, workflow.source_path("workflow/schemas/config.schema.yaml"))
+validate(config)
 
 
 include: "workflow/rules/common.smk"
+
+
+# a damaged packing, cell or run file (truncated, failing its checksums, NaN, another L) is moved
+# to <name>.corrupt with a message naming it, so that this invocation re-runs its producer
+# (tpmsflow.integrity); jobs on a cluster node skip it (they check their own inputs)
+if workflow.is_main_process:
+    set_aside_damaged(d=config["particle"]["diameter"], log=logger.warning)
 
 
 wildcard_constraints:

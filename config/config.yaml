@@ -1,7 +1,7 @@
 # The default sweep (`snakemake --cores 2`): Schwarz-P and Gyroid at L = 30 d, four cohesion
 # energy densities from free-flowing to arrested, one packing seed: a screening of the effect the
 # study is about, in minutes on a 2-core machine. config/paper.yaml is the study itself (L = 100 d,
-# results/paper/). Every key, its unit, default and bounds: workflow/schemas/config.schema.yaml.
+# results/paper/). Every key, its unit, default and bounds: src/tpmsflow/schemas/config.schema.yaml.
 #
 # Why these values:
 # - L = 30 d, not the paper's 100 d: 37x fewer particles and, at the same t*, 1.8x fewer steps.

@@ -9,7 +9,7 @@
 # Packings and cells are not committed (rebuild_intermediates: false): on a clone the committed
 # runs stand, and a missing run makes its packing and cell on demand (the packing regenerates
 # bit for bit from its seed). Every key, its unit, default and bounds:
-# workflow/schemas/config.schema.yaml.
+# src/tpmsflow/schemas/config.schema.yaml.
 results_dir: results/paper
 rebuild_intermediates: false
 geometries: [schwarz_p, gyroid, diamond, iwp, frd, i2y]

@@ -77,7 +77,7 @@ def run_child(cell_file, out, ckpt, interval):
                             stderr=subprocess.STDOUT, text=True)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL], ids=["SIGTERM", "SIGINT", "SIGKILL"])
 def test_killed_run_resumes_identically(cell_file, tmp_path, sig):
     cell = load(cell_file)
     ref = run_discharge(cell, settings_for(), 35e3, log=lambda m: None)
@@ -91,15 +91,20 @@ def test_killed_run_resumes_identically(cell_file, tmp_path, sig):
     assert proc.poll() is None, "the child finished before it could be interrupted"
     os.kill(proc.pid, sig)
     text = proc.communicate(timeout=120)[0]
-    if sig == signal.SIGTERM:
-        assert proc.returncode == 143 and "checkpoint written" in text
+    if sig in (signal.SIGTERM, signal.SIGINT):  # Ctrl-C checkpoints like a scheduler's SIGTERM
+        assert proc.returncode == 128 + sig, text
+        assert f"{signal.Signals(sig).name} received: checkpoint written" in text
     assert not out.exists() and ckpt.exists()
+    # a save killed mid-way leaves a hidden temporary file; the resume removes it
+    (tmp_path / f".{ckpt.name}.abc123.tmp").write_bytes(b"half a checkpoint")
 
     logs = []
     ds = run_discharge(cell, settings_for(), 35e3, log=logs.append, checkpoint=ckpt)
     assert any("resumed from checkpoint" in line for line in logs)
     assert ds.attrs["resumed_from_checkpoint"] == 1
     assert not ckpt.exists()  # removed once the run is complete
+    assert not list(tmp_path.glob(".*.tmp"))
+    assert any("unfinished checkpoint write" in line for line in logs)
     xr.testing.assert_identical(strip(ds), strip(ref))
 
 
@@ -125,6 +130,10 @@ def test_foreign_and_corrupted_checkpoints_start_over(cell_file, tmp_path):
     ds = run_discharge(cell, s, 0.0, log=logs.append, checkpoint=ckpt)
     assert any("refusing checkpoint" in m and "cannot read" in m for m in logs)
     assert not ckpt.exists()
+    # set aside, not deleted (a checkpoint refused after a config changed and back is not lost)
+    kept = ckpt.with_name(ckpt.name + ".refused")
+    assert kept.read_bytes() == b"PK\x03\x04 not a checkpoint"
+    assert any(f"kept as {kept}" in m for m in logs)
 
 
 def test_particle_dumps(cell_file, tmp_path):
@@ -152,3 +161,25 @@ def test_particle_dumps(cell_file, tmp_path):
     names = {a.get("Name") for a in piece.find("PointData")}
     assert names == {"id", "kind", "radius", "velocity", "force"}
     assert int(piece.get("NumberOfPoints")) >= int(ds["n_inside"][-1])
+
+
+def test_checkpoint_of_another_code_revision_resumes_with_a_note(cell_file, tmp_path):
+    """Same layout, cell, settings and k_c, written by another code revision: resumed (the
+    layout is the contract), the log says so and the run file records the revision."""
+    cell = load(cell_file)
+    ckpt = tmp_path / "c.npz"
+    proc = run_child(cell_file, tmp_path / "x.nc", ckpt, 0.0)
+    while not ckpt.exists() and proc.poll() is None:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    proc.kill()
+    proc.wait()
+    with np.load(ckpt) as z:
+        data = dict(z)
+    assert "x_git_revision" in data
+    data["x_git_revision"] = np.asarray("0123456789ab-elsewhere")
+    np.savez(ckpt, **data)
+    logs = []
+    ds = run_discharge(cell, settings_for(), 35e3, log=logs.append, checkpoint=ckpt)
+    assert any("written by code revision 0123456789ab-elsewhere" in m for m in logs), logs
+    assert ds.attrs["checkpoint_git_revision"] == "0123456789ab-elsewhere"

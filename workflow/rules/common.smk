@@ -7,7 +7,7 @@ from pathlib import Path
 
 from snakemake.exceptions import WorkflowError
 
-from tpmsflow.config import kc_cases, kc_label, run_cases, run_settings
+from tpmsflow.config import BOOKKEEPING_RUN_KEYS, kc_cases, kc_label, run_cases, run_settings
 from tpmsflow import speed_vs_error as sve
 
 RESULTS = config["results_dir"].rstrip("/")
@@ -163,9 +163,11 @@ def get_kc_si(wildcards):
 
 
 def get_run_settings(wildcards):
-    """Resolved SI settings of one discharge run (threads come from the rule's threads)."""
+    """Resolved SI settings of one discharge run, less the bookkeeping (threads come from the
+    rule's threads, progress_interval from the config: neither may re-run a job)."""
     settings = run_settings(config)
-    settings.pop("threads")
+    for key in ("threads", "progress_interval"):
+        settings.pop(key)
     return sort_keys(settings)
 
 
@@ -185,14 +187,11 @@ def get_run_config(wildcards):
 
 
 def run_record(cfg, wildcards, k_c, **extra):
-    """A run's recorded config: ``cfg`` without the run keys that only size the job (threads,
-    assumed throughput), plus the case (geometry, k_c [kJ m-3], seed) and ``extra``."""
+    """A run's recorded config: ``cfg`` without the run keys that only size or watch the job
+    (BOOKKEEPING_RUN_KEYS: the job adds back what it used), plus the case (geometry, k_c
+    [kJ m-3], seed) and ``extra``."""
     cfg = dict(cfg)
-    cfg["run"] = {
-        k: v
-        for k, v in cfg["run"].items()
-        if k not in ("threads", "expected_particle_steps_per_s")
-    }
+    cfg["run"] = {k: v for k, v in cfg["run"].items() if k not in BOOKKEEPING_RUN_KEYS}
     cfg.update(geometry=wildcards.geometry, k_c=k_c, seed=int(wildcards.seed), **extra)
     return sort_keys(cfg)
 
@@ -242,7 +241,8 @@ def sve_cell(wildcards):
 
 def sve_settings(wildcards):
     settings = run_settings(SVE_CONFIGS[wildcards.setting])
-    settings.pop("threads")
+    for key in ("threads", "progress_interval"):
+        settings.pop(key)
     return sort_keys(settings)
 
 
