@@ -1,6 +1,7 @@
 """Snakemake adapter: one discharge run (tpmsflow.discharge.run_discharge) -> results/runs/*.nc."""
 
 import time
+from pathlib import Path
 
 import numba
 
@@ -18,12 +19,20 @@ bookkeeping = {
     "checkpoint_interval": run_cfg["checkpoint_interval"],
 }
 
-# appended, not truncated: a job resumed from its checkpoint (after SIGTERM, Ctrl-C, a requeue)
-# keeps the interrupted attempt's lines above its own
-with open(snakemake.log[0], "a", buffering=1) as log_file:
+# Snakemake deletes a job's log before every attempt; the lines of the attempts so far are kept
+# beside the checkpoint (removed with it once the run is complete) and copied to the top of the
+# log, so a job resumed after SIGTERM, Ctrl-C, a time limit or a requeue shows the interrupted
+# attempts' lines above its own
+attempts = Path(snakemake.params.checkpoint).with_suffix(".log")
+attempts.parent.mkdir(parents=True, exist_ok=True)
+earlier = attempts.read_text() if attempts.exists() else ""
+with open(snakemake.log[0], "w", buffering=1) as log_file, open(attempts, "a", buffering=1) as kept:
+    log_file.write(earlier)
 
     def log(line):
-        log_file.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {line}\n")
+        text = f"{time.strftime('%Y-%m-%d %H:%M:%S')} {line}\n"
+        log_file.write(text)
+        kept.write(text)
 
     log(f"--- job {snakemake.rule} {snakemake.output[0]} started (threads {threads})")
     if threads < snakemake.threads:
@@ -48,3 +57,4 @@ with open(snakemake.log[0], "a", buffering=1) as log_file:
     )
     io.write_netcdf(ds, snakemake.output[0])
     log(f"wrote {snakemake.output[0]}")
+attempts.unlink(missing_ok=True)
