@@ -49,8 +49,8 @@ rule all:
     input:
         list_intermediates(),
         list_runs(),
-        RESULTS + "/retention.nc",
-        RESULTS + "/kinematics.nc",
+        res("retention.nc"),
+        res("kinematics.nc"),
         list_figures(),
 
 
@@ -71,8 +71,8 @@ rule runs:
 
 rule products:
     input:
-        RESULTS + "/retention.nc",
-        RESULTS + "/kinematics.nc",
+        res("retention.nc"),
+        res("kinematics.nc"),
 
 
 rule figures:

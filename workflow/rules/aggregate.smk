@@ -6,7 +6,7 @@ rule aggregate_retention:
     input:
         runs=list_aggregated_runs(),
     output:
-        RESULTS + "/retention.nc",
+        res("retention.nc"),
     params:
         geometries=GEOMETRIES,
     log:
@@ -28,7 +28,7 @@ rule aggregate_kinematics:
     input:
         runs=list_aggregated_runs(),
     output:
-        RESULTS + "/kinematics.nc",
+        res("kinematics.nc"),
     params:
         geometries=GEOMETRIES,
     log:

@@ -3,9 +3,9 @@
 
 rule carve:
     input:
-        packing=RESULTS + "/packings/L{L}_seed{seed}.nc",
+        packing=res("packings/L{L}_seed{seed}.nc"),
     output:
-        RESULTS + "/cells/{geometry}_L{L}_seed{seed}_{shell}.nc",
+        res("cells/{geometry}_L{L}_seed{seed}_{shell}.nc"),
     params:
         geometry="{geometry}",
         rule="{shell}",

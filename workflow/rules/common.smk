@@ -7,10 +7,23 @@ from pathlib import Path
 
 from snakemake.exceptions import WorkflowError
 
-from tpmsflow.config import BOOKKEEPING_RUN_KEYS, kc_cases, kc_label, run_cases, run_settings
+from tpmsflow.config import (
+    BOOKKEEPING_RUN_KEYS,
+    kc_cases,
+    kc_label,
+    run_cases,
+    run_settings,
+)
 from tpmsflow import speed_vs_error as sve
 
 RESULTS = config["results_dir"].rstrip("/")
+
+
+def res(path):
+    """``path`` under the sweep's results_dir."""
+    return f"{RESULTS}/{path}"
+
+
 GEOMETRIES = list(config["geometries"])
 # the sweep's (geometry, k_c label) pairs: one k_c list for all geometries or one per geometry
 CASES = [(g, kc_label(k)) for g, k in kc_cases(config)]
@@ -54,7 +67,7 @@ def detail_kc_labels():
 
 
 def list_packings():
-    return expand(RESULTS + "/packings/L{L}_seed{seed}.nc", L=L_LABEL, seed=SEEDS)
+    return expand(res("packings/L{L}_seed{seed}.nc"), L=L_LABEL, seed=SEEDS)
 
 
 def list_cells():
@@ -85,7 +98,9 @@ def aggregated_cases():
     return [
         (g, kc)
         for g, kc in CASES
-        if any(f"{RESULTS}/runs/{g}_kc{kc}_L{L_LABEL}_seed{s}.nc" in runs for s in SEEDS)
+        if any(
+            f"{RESULTS}/runs/{g}_kc{kc}_L{L_LABEL}_seed{s}.nc" in runs for s in SEEDS
+        )
     ]
 
 
@@ -102,16 +117,16 @@ def list_figures():
     geometries = [g for g in GEOMETRIES if any(c[0] == g for c in cases)]
     kcs = [k for k in KC_KJ if any(c[1] == k for c in cases)]
     per_geometry = expand(
-        RESULTS + "/figures/retention_vs_time_{geometry}.{ext}",
+        res("figures/retention_vs_time_{geometry}.{ext}"),
         geometry=geometries,
         ext=["png", "pdf"],
     )
     per_kc = expand(
-        RESULTS + "/figures/retention_by_geometry_kc{kc}.{ext}",
+        res("figures/retention_by_geometry_kc{kc}.{ext}"),
         kc=kcs,
         ext=["png", "pdf"],
     )
-    overview = expand(RESULTS + "/figures/retention_vs_kc.{ext}", ext=["png", "pdf"])
+    overview = expand(res("figures/retention_vs_kc.{ext}"), ext=["png", "pdf"])
     per_run = [
         f"{RESULTS}/figures/{kind}_{geometry}_kc{kc}.{ext}"
         for geometry, kc in cases
@@ -127,7 +142,7 @@ def get_cell(wildcards):
     file exists while its cell does not (a data release on a clone) stands on its own: no input,
     so making another run's packing does not re-run it."""
     cell = expand(
-        RESULTS + "/cells/{geometry}_L{L}_seed{seed}_{shell}.nc",
+        res("cells/{geometry}_L{L}_seed{seed}_{shell}.nc"),
         geometry=wildcards.geometry,
         L=wildcards.L,
         seed=wildcards.seed,
@@ -231,7 +246,7 @@ def estimate_memory_mb(wildcards):
 
 def sve_cell(wildcards):
     cfg = SVE_CONFIGS[wildcards.setting]
-    return (RESULTS + "/cells/{}_L{}_seed{}_{}.nc").format(
+    return res("cells/{}_L{}_seed{}_{}.nc").format(
         wildcards.geometry,
         kc_label(cfg["L_over_d"]),
         wildcards.seed,

@@ -5,13 +5,13 @@ rule discharge:
     input:
         cell=get_cell,
     output:
-        RESULTS + "/runs/{geometry}_kc{kc}_L{L}_seed{seed}.nc",
+        res("runs/{geometry}_kc{kc}_L{L}_seed{seed}.nc"),
     params:
         k_c=get_kc_si,
         settings=get_run_settings,
         run_config=get_run_config,
-        checkpoint=RESULTS + "/checkpoints/{geometry}_kc{kc}_L{L}_seed{seed}.npz",
-        dump_dir=RESULTS + "/dumps/{geometry}_kc{kc}_L{L}_seed{seed}",
+        checkpoint=res("checkpoints/{geometry}_kc{kc}_L{L}_seed{seed}.npz"),
+        dump_dir=res("dumps/{geometry}_kc{kc}_L{L}_seed{seed}"),
     log:
         "logs/discharge/{geometry}_kc{kc}_L{L}_seed{seed}.log",
     benchmark:

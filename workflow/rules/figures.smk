@@ -4,11 +4,11 @@
 
 rule figure_retention_vs_time:
     input:
-        data=RESULTS + "/retention.nc",
+        data=res("retention.nc"),
         rc=MATPLOTLIBRC,
     output:
-        png=RESULTS + "/figures/retention_vs_time_{geometry}.png",
-        pdf=RESULTS + "/figures/retention_vs_time_{geometry}.pdf",
+        png=res("figures/retention_vs_time_{geometry}.png"),
+        pdf=res("figures/retention_vs_time_{geometry}.pdf"),
     params:
         geometry="{geometry}",
     log:
@@ -28,11 +28,11 @@ rule figure_retention_vs_time:
 
 rule figure_retention_by_geometry:
     input:
-        data=RESULTS + "/retention.nc",
+        data=res("retention.nc"),
         rc=MATPLOTLIBRC,
     output:
-        png=RESULTS + "/figures/retention_by_geometry_kc{kc}.png",
-        pdf=RESULTS + "/figures/retention_by_geometry_kc{kc}.pdf",
+        png=res("figures/retention_by_geometry_kc{kc}.png"),
+        pdf=res("figures/retention_by_geometry_kc{kc}.pdf"),
     params:
         k_c=get_kc_si,
     log:
@@ -52,11 +52,11 @@ rule figure_retention_by_geometry:
 
 rule figure_retention_vs_kc:
     input:
-        data=RESULTS + "/retention.nc",
+        data=res("retention.nc"),
         rc=MATPLOTLIBRC,
     output:
-        png=RESULTS + "/figures/retention_vs_kc.png",
-        pdf=RESULTS + "/figures/retention_vs_kc.pdf",
+        png=res("figures/retention_vs_kc.png"),
+        pdf=res("figures/retention_vs_kc.pdf"),
     log:
         "logs/figures/retention_vs_kc.log",
     benchmark:
@@ -74,11 +74,11 @@ rule figure_retention_vs_kc:
 
 rule figure_kinematics:
     input:
-        data=RESULTS + "/kinematics.nc",
+        data=res("kinematics.nc"),
         rc=MATPLOTLIBRC,
     output:
-        png=RESULTS + "/figures/kinematics_{geometry}_kc{kc}.png",
-        pdf=RESULTS + "/figures/kinematics_{geometry}_kc{kc}.pdf",
+        png=res("figures/kinematics_{geometry}_kc{kc}.png"),
+        pdf=res("figures/kinematics_{geometry}_kc{kc}.pdf"),
     params:
         geometry="{geometry}",
         k_c=get_kc_si,
@@ -99,11 +99,11 @@ rule figure_kinematics:
 
 rule figure_contact_histograms:
     input:
-        data=RESULTS + "/kinematics.nc",
+        data=res("kinematics.nc"),
         rc=MATPLOTLIBRC,
     output:
-        png=RESULTS + "/figures/contact_histograms_{geometry}_kc{kc}.png",
-        pdf=RESULTS + "/figures/contact_histograms_{geometry}_kc{kc}.pdf",
+        png=res("figures/contact_histograms_{geometry}_kc{kc}.png"),
+        pdf=res("figures/contact_histograms_{geometry}_kc{kc}.pdf"),
     params:
         geometry="{geometry}",
         k_c=get_kc_si,

@@ -3,7 +3,7 @@
 
 rule packing:
     output:
-        RESULTS + "/packings/L{L}_seed{seed}.nc",
+        res("packings/L{L}_seed{seed}.nc"),
     params:
         L=get_cell_length,
         d=config["particle"]["diameter"],

@@ -7,13 +7,15 @@ rule sve_discharge:
     input:
         cell=sve_cell,
     output:
-        RESULTS + "/speed_vs_error/runs/{setting}/{geometry}_kc{kc}_seed{seed}.nc",
+        res("speed_vs_error/runs/{setting}/{geometry}_kc{kc}_seed{seed}.nc"),
     params:
         k_c=lambda w: float(w.kc) * 1e3,
         settings=sve_settings,
         run_config=sve_run_config,
-        checkpoint=RESULTS + "/checkpoints/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}.npz",
-        dump_dir=RESULTS + "/dumps/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}",
+        checkpoint=res(
+            "checkpoints/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}.npz"
+        ),
+        dump_dir=res("dumps/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}"),
     log:
         "logs/speed_vs_error/{setting}/{geometry}_kc{kc}_seed{seed}.log",
     benchmark:
@@ -32,10 +34,10 @@ rule speed_vs_error:
     input:
         runs=list(SVE.run_files().values()),
     output:
-        nc=RESULTS + "/speed_vs_error.nc",
-        md=RESULTS + "/speed_vs_error.md",
-        png=RESULTS + "/speed_vs_error.png",
-        pdf=RESULTS + "/speed_vs_error.pdf",
+        nc=res("speed_vs_error.nc"),
+        md=res("speed_vs_error.md"),
+        png=res("speed_vs_error.png"),
+        pdf=res("speed_vs_error.pdf"),
     params:
         config={k: v for k, v in config.items()},
     log:
