@@ -8,8 +8,9 @@
 #   Cell size dominates every other error (results/speed_vs_error.md): at 30 d the necks are
 #   3.3x narrower in particle diameters, so cohesive cells arrest at lower k_c than at 100 d and
 #   their retentions are upper bounds, not the paper's numbers.
-# - k_c = 0, 15, 25, 35 kJ m-3: at 30 d the cells go from draining to arrested across this
-#   range, so the retention-vs-k_c figure shows the rise the sweep exists for.
+# - k_c = 0, 15, 25, 35 kJ m-3: at 30 d k_c = 0 drains to a few percent and 35 arrests (Gyroid
+#   88 +- 2 %, Schwarz-P 99 %: results/packing_tolerance.md); 25 arrested part of the powder in
+#   the sleeping-particles study; 15 sits between: the retention-vs-k_c figure spans the rise.
 # - Time in t* so the run covers the paper's normalised window: 8.25 t* (the paper's 0.25 s at
 #   100 d), sampled every 0.165 t* (its 5 ms); the snapshots are the paper's t*.
 # - dt = 1 us, skin 0.15 d and the 0.5 t* early-stop window are within the seed-to-seed noise of

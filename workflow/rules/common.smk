@@ -139,8 +139,8 @@ def list_figures():
 
 def get_cell(wildcards):
     """The carved cell a discharge run starts from. With rebuild_intermediates false, a run whose
-    file exists while its cell does not (a data release on a clone) stands on its own: no input,
-    so making another run's packing does not re-run it."""
+    file exists (a data release) stands on its own: no input, so making another run's packing or
+    cell does not re-run it."""
     cell = expand(
         res("cells/{geometry}_L{L}_seed{seed}_{shell}.nc"),
         geometry=wildcards.geometry,
@@ -150,9 +150,17 @@ def get_cell(wildcards):
     )[0]
     if not config["rebuild_intermediates"]:
         run = f"{RESULTS}/runs/{wildcards.geometry}_kc{wildcards.kc}_L{wildcards.L}_seed{wildcards.seed}.nc"
-        if Path(run).exists() and not Path(cell).exists():
+        if Path(run).exists():
             return []
     return cell
+
+
+def run_output():
+    """A discharge's output; write-protected in a data release (rebuild_intermediates false), so
+    that a changed rule or script makes Snakemake stop with an error naming the run instead of
+    deleting hours of simulation to re-run it."""
+    path = res("runs/{geometry}_kc{kc}_L{L}_seed{seed}.nc")
+    return path if config["rebuild_intermediates"] else protected(path)
 
 
 def get_seed(wildcards):
