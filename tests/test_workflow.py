@@ -350,12 +350,3 @@ def test_data_release_on_a_clone(sweep, tmp_path):
     assert counts["aggregate_retention"] == 1 and counts["figure_retention_vs_kc"] == 1
     # the gyroid k_c = 35 figures are not asked for: that case has no run
     assert "kinematics_gyroid_kc35" not in out and "kinematics_gyroid_kc0" in out
-    # a run made in a release is write-protected: forcing it again stops with an error naming it
-    # instead of deleting it (a changed rule or script would otherwise re-run and delete it)
-    made = clone / "results" / "runs" / "gyroid_kc35_L12_seed1.nc"
-    snakemake(str(made.relative_to(clone)), workdir=clone, configfile=release_cfg)
-    assert made.exists() and not made.stat().st_mode & 0o222  # no write bit for anyone
-    proc = snakemake(str(made.relative_to(clone)), "--forcerun", "discharge", workdir=clone, configfile=release_cfg,
-                     check=False)
-    assert proc.returncode != 0 and "protected" in proc.out.lower(), proc.out
-    assert made.exists()

@@ -155,14 +155,6 @@ def get_cell(wildcards):
     return cell
 
 
-def run_output():
-    """A discharge's output; write-protected in a data release (rebuild_intermediates false), so
-    that a changed rule or script makes Snakemake stop with an error naming the run instead of
-    deleting hours of simulation to re-run it."""
-    path = res("runs/{geometry}_kc{kc}_L{L}_seed{seed}.nc")
-    return path if config["rebuild_intermediates"] else protected(path)
-
-
 def get_seed(wildcards):
     """Packing seed of the job, as an integer."""
     return int(wildcards.seed)

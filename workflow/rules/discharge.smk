@@ -5,7 +5,7 @@ rule discharge:
     input:
         cell=get_cell,
     output:
-        run_output(),
+        res("runs/{geometry}_kc{kc}_L{L}_seed{seed}.nc"),
     params:
         k_c=get_kc_si,
         settings=get_run_settings,
