@@ -217,6 +217,28 @@ def test_damaged_run_file_is_set_aside_and_rebuilt(sweep):
     assert "Nothing to be done" in snakemake("-n", workdir=sweep).out
 
 
+def start_until_progress(cfg_file, wd, target, timeout):
+    """Start Snakemake on ``target`` in its own process group and return (process, discharge log)
+    once the discharge has logged two progress lines; fail if it ends first or never reports."""
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--cores", "1", "--configfile",
+           str(cfg_file), "--directory", str(wd), target]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    log = wd / "logs" / "discharge" / (Path(target).stem + ".log")
+    deadline = time.monotonic() + timeout
+    try:
+        while time.monotonic() < deadline:
+            if log.exists() and log.read_text().count("t* =") >= 2:
+                return proc, log
+            if proc.poll() is not None:
+                pytest.fail("snakemake finished before it could be interrupted")
+            time.sleep(0.5)
+        pytest.fail("discharge never reported progress")
+    except BaseException:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        raise
+
+
 def test_ctrl_c_checkpoints_and_the_resumed_log_appends(tmp_path):
     """Ctrl-C (SIGINT to Snakemake's process group) writes the discharge's checkpoint; the next
     invocation resumes from it and its log lines follow the interrupted attempt's (issue 31.6)."""
@@ -229,20 +251,8 @@ def test_ctrl_c_checkpoints_and_the_resumed_log_appends(tmp_path):
     cfg_file.write_text(yaml.safe_dump(cfg))
     wd = tmp_path / "wd"
     target = "results/runs/schwarz_p_kc0_L12_seed1.nc"
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--cores", "1", "--configfile",
-           str(cfg_file), "--directory", str(wd), target]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    log = wd / "logs" / "discharge" / "schwarz_p_kc0_L12_seed1.log"
+    proc, log = start_until_progress(cfg_file, wd, target, timeout=1800)
     try:
-        deadline = time.monotonic() + 1800
-        while time.monotonic() < deadline:
-            if log.exists() and log.read_text().count("t* =") >= 2:
-                break
-            if proc.poll() is not None:
-                pytest.fail("snakemake finished before it could be interrupted")
-            time.sleep(0.5)
-        else:
-            pytest.fail("discharge never reported progress")
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
         proc.wait(timeout=600)
     finally:
@@ -270,23 +280,9 @@ def test_killed_discharge_leaves_nothing_complete(tmp_path):
     long_cfg.write_text(yaml.safe_dump(cfg))
     wd = tmp_path / "wd"
     target = "results/runs/schwarz_p_kc0_L12_seed1.nc"
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--cores", "1", "--configfile",
-           str(long_cfg), "--directory", str(wd), target]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    log = wd / "logs" / "discharge" / "schwarz_p_kc0_L12_seed1.log"
-    try:
-        deadline = time.monotonic() + 600
-        while time.monotonic() < deadline:
-            if log.exists() and log.read_text().count("t* =") >= 2:
-                break
-            if proc.poll() is not None:
-                pytest.fail("snakemake finished before it could be interrupted")
-            time.sleep(0.5)
-        else:
-            pytest.fail("discharge never reported progress")
-    finally:
-        os.killpg(proc.pid, signal.SIGKILL)  # snakemake and its job, nothing gets to clean up
-        proc.wait()
+    proc, log = start_until_progress(long_cfg, wd, target, timeout=600)
+    os.killpg(proc.pid, signal.SIGKILL)  # snakemake and its job, nothing gets to clean up
+    proc.wait()
     assert "done:" not in log.read_text(), "the run finished before it was killed"
     runs = wd / "results" / "runs"
     visible = [p.name for p in runs.iterdir() if not p.name.startswith(".")] if runs.exists() else []
