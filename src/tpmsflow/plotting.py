@@ -42,6 +42,10 @@ def _band(ax, x, mean, std, **kw):
     return line
 
 
+#: marker of a paper statement on a final retention: a value, a lower bound, an upper bound
+_STATED_MARKER = {"=": "*", ">": "^", "<": "v"}
+
+
 def _is_paper_scale(ds: xr.Dataset) -> bool:
     """The paper's published values are drawn only beside runs at its cell size, L = 100 d."""
     return abs(float(ds["L"]) / float(ds["d"]) - paper.L_OVER_D) < 0.5
@@ -75,7 +79,7 @@ def _retention_panels(ds: xr.Dataset, curves, title: str) -> Figure:
                 marked.add("arrest")
             if stated is not None:
                 op, v = stated
-                mk = {"=": "*", ">": "^", "<": "v"}[op]
+                mk = _STATED_MARKER[op]
                 ax.plot([t_end], [v], marker=mk, ms=9, ls="none", mfc="none", mec=c, clip_on=False,
                         label=None if "paper" in marked or ax is axes[1] else "paper's text (L = 100 d)")
                 marked.add("paper")
@@ -149,7 +153,7 @@ def plot_retention_vs_kc(ds: xr.Dataset) -> Figure:
                 stated = paper.stated_final(str(n), k)
                 if stated is None:
                     continue
-                mk = {"=": "*", ">": "^", "<": "v"}[stated[0]]
+                mk = _STATED_MARKER[stated[0]]
                 ax.plot([k], [stated[1]], mk, ms=10, mfc="none", mec=c, mew=1.2,
                         label=None if "paper" in marked else "paper's text (L = 100 d)")
                 marked.add("paper")
