@@ -1,7 +1,7 @@
 """Engine benchmark (issue 2): a dense random pack (phi = 0.62, tpmsflow.packing) of N free
 spheres settling under gravity in an open box of frozen spheres.
 
-SPEC material, dt = 1 us, N in {10k, 50k, 200k}, k_c in {0, 35} kJ/m3, 1 and 2 threads.
+the study's material (docs/model.md §2), dt = 1 us, N in {10k, 50k, 200k}, k_c in {0, 35} kJ/m3, 1 and 2 threads.
 Each case is first settled (at least ``--settle`` steps, then until the median speed is at most
 ``--settled``, not timed; kept in ``--cache`` for later runs: ``scenes.settled_bed``;
 compile time excluded), then timed over ``--steps`` steps, ``--repeats`` times, alternating

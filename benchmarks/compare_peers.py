@@ -2,7 +2,7 @@
 
 Every code runs the *same scene*: the same free spheres (same ids, positions, velocities, spins,
 written once to a data file ``id type diameter density x y z`` that the peers read and that we
-load back, bit for bit), the same box, the same floor, the same material (SPEC §2), the same
+load back, bit for bit), the same box, the same floor, the same material (docs/model.md §2), the same
 skin (0.15 d), Δt = 1 µs and the same number of steps.
 
 Walls: our engine has no plane walls, so the scene has none. The walls are *frozen spheres*
@@ -556,7 +556,7 @@ def main(argv=None):
     print("# scene (identical for every code, one data file): free spheres in a frozen-sphere box "
           "(floor + 4 side walls, spacing d, open top; no plane walls), open box with 5 d margin; "
           "peers: walls = group frozen with fix freeze, not integrated, type 2-2 pairs excluded; "
-          f"skin {SKIN:.3g} m = 0.15 d, dt = 1e-6 s, SPEC material")
+          f"skin {SKIN:.3g} m = 0.15 d, dt = 1e-6 s, the study's material")
     warm_up()
     if args.prepare:
         for n, scene_name, kc, codes in cases(args):

@@ -5,7 +5,7 @@ A carved cell (NetCDF, docs/interfaces.md: ``position``, ``radius``, ``kind`` 0 
 
 - a LIGGGHTS data file (``atom_style granular``: ``id type diameter density x y z``; type 1 =
   powder, type 2 = shell; box = the cube [-L/2, L/2]^3), and
-- an input deck with the study's settings (SPEC §2): SI units (every value in the deck is SI,
+- an input deck with the study's settings (docs/model.md §2): SI units (every value in the deck is SI,
   consistently; the study used ``micro``, which changes no physics), ``boundary f f f`` (a
   particle leaving the cube is lost, i.e. evacuated), the shell a group frozen with
   ``fix freeze`` and not integrated (so m* is the powder particle's mass), shell-shell pairs
@@ -118,11 +118,11 @@ def material_fixes(young, poisson, restitution, friction, kc=None) -> str:
 
 
 def deck(kc: float, a: float, every: int, material=None) -> str:
-    """The study's input deck (SPEC §2) for the data file written by :func:`write_data`."""
+    """The study's input deck (docs/model.md §2) for the data file written by :func:`write_data`."""
     m = material or {"young": params.YOUNG, "poisson": params.POISSON,
                      "restitution": params.RESTITUTION, "friction": params.FRICTION}
     fixes = material_fixes(m["young"], m["poisson"], m["restitution"], m["friction"], kc)
-    return f"""# tpmsflow export_liggghts: discharge of a carved TPMS cell, the study's settings (SPEC §2)
+    return f"""# tpmsflow export_liggghts: discharge of a carved TPMS cell, the study's settings (docs/model.md §2)
 # SI units throughout. Override: -var data FILE -var steps N -var every N
 variable data  index data.cell
 variable steps index 250000

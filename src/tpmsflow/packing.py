@@ -1,4 +1,4 @@
-"""Random packings of monodisperse spheres at solid fraction φ (SPEC §1, §2), shared by every run.
+"""Random packings of monodisperse spheres at solid fraction φ (docs/model.md §2, §4.4), shared by every run.
 
 Protocol (:func:`make_packing`):
 

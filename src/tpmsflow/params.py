@@ -1,4 +1,4 @@
-"""The study's parameters (SPEC §2), in SI units, in one place.
+"""The study's parameters (docs/model.md §2), in SI units, in one place.
 
 Every other module takes these as defaults; nothing here is mutated at run time.
 """
@@ -45,7 +45,7 @@ def particle_mass(d: float = D_PARTICLE, rho: float = DENSITY) -> float:
 
 
 def particle_weight(d: float = D_PARTICLE, rho: float = DENSITY, g: float = GRAVITY) -> float:
-    """F_g = m g [N], the force unit of the contact histograms (3.735e-9 N at SPEC values)."""
+    """F_g = m g [N], the force unit of the contact histograms (3.735e-9 N at the study's values)."""
     return particle_mass(d, rho) * g
 
 

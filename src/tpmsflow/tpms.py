@@ -1,4 +1,4 @@
-"""TPMS unit cells (SPEC §4): the six surfaces, the frozen shell, and carving a packing.
+"""TPMS unit cells (docs/model.md §4): the six surfaces, the frozen shell, and carving a packing.
 
 Coordinates: the cube is centred at the origin, (x, y, z) in [-a, a]^3 with a = L/2, and the
 surfaces are written in the reduced coordinates x̄ = π(x − a)/a (likewise ȳ, z̄), one full period
@@ -17,7 +17,7 @@ Shell rules (recorded in every carved cell as ``shell_rule``):
     thickness where |∇f| varies: elsewhere the shell is thinner than t (measured, see :func:`carve`).
 ``distance``
     |s| <= t/2 with s the signed Euclidean distance to f = 0 (:func:`signed_distance`), so the
-    shell is t thick everywhere. SPEC §4 writes this rule as |f|/|∇f| <= t/2, the first-order
+    shell is t thick everywhere. The study writes this rule (docs/model.md §4.3) as |f|/|∇f| <= t/2, the first-order
     distance (the first Newton step of the same root search); at t = 4 d that is not within the
     1 % the shell-thickness test asks for where the surface curves within t/2 (measured: shell
     particles up to 1.05 (Schwarz-P) – 1.32 (F-RD) t/2 from the surface and non-shell ones as
@@ -65,7 +65,7 @@ def _check_geometry(geometry: str) -> str:
 
 
 def surface(geometry: str, xb, yb, zb) -> np.ndarray:
-    """f(x̄, ȳ, z̄) of ``geometry`` (SPEC §4, Table 2), vectorised over arrays.
+    """f(x̄, ȳ, z̄) of ``geometry`` (docs/model.md §4.2), vectorised over arrays.
 
     Parameters
     ----------
@@ -484,7 +484,7 @@ def classify(geometry: str, xyz, L: float, rule: str = "level_set", thickness: f
     side : ``negative`` or ``positive``, the side whose particles are kept as powder
     d : particle diameter [m], for the default thickness
     distance_method : for ``distance``: ``euclidean`` (default, :func:`signed_distance`, a shell
-        exactly t thick) or ``first_order`` (SPEC's |f|/|∇f| <= t/2, :func:`first_order_distance`;
+        exactly t thick) or ``first_order`` (the study's |f|/|∇f| <= t/2, :func:`first_order_distance`;
         off by up to 5 % (Schwarz-P) to 45 % (F-RD, I2-Y) of t/2 at L = 20 d, where the surface
         curves within t/2, and 2–10 % at L = 100 d: see the module docstring)
     distance : precomputed :func:`signed_distance` at ``xyz`` [m] (saves the search)

@@ -1,4 +1,4 @@
-"""SPEC §6 closed-form cases for binary contacts."""
+"""Closed-form (docs/model.md §6) cases for binary contacts."""
 
 import numpy as np
 import pytest
@@ -81,7 +81,7 @@ EXPECTED_SHORTFALL = {False: 0.00366, True: 0.00281}
 def test_restitution_at_nominal_dt_shortfall(frozen):
     """At dt = 1 us a contact lasts ~21 steps; with forces from half-step velocities the
     measured e depends on where in a step the contact starts (about +-1 %), and on average
-    comes out a few tenths of a percent low, as in LIGGGHTS (SPEC §6)."""
+    comes out a few tenths of a percent low, as in LIGGGHTS (docs/model.md §6)."""
     mean, lo, hi = nominal_dt_shortfall(frozen)
     assert 0.0 < mean < 0.01
     assert mean == pytest.approx(EXPECTED_SHORTFALL[frozen], abs=5e-4)
@@ -105,7 +105,7 @@ def test_sjkr_equilibrium_overlap(kc):
 
 
 def test_sjkr_closed_form_limits():
-    """SPEC §6: the small-overlap limit R*(3 pi kc/(2E*))^2 is 0.5 % / 0.8 % above the root."""
+    """docs/model.md §6: the small-overlap limit R*(3 pi kc/(2E*))^2 is 0.5 % / 0.8 % above the root."""
     rs, es = R / 2, ystar()
     for kc, excess, ratio in ((35e3, 0.005, 0.0050), (45e3, 0.008, 0.0083)):
         limit = rs * (3 * np.pi * kc / (2 * es)) ** 2
@@ -147,7 +147,7 @@ def test_gross_sliding_impulse_ratio_on_frozen_wall():
 def test_gross_sliding_with_damping_limit_uses_abs_normal_force():
     """With damping (e = 0.64) the Hertz + damping force turns attractive at the end of the
     contact; LIGGGHTS's limit mu |F_n| still applies there, so the impulse ratio exceeds mu.
-    Measured with this engine: 0.535 (documented, SPEC §3 keeps the LIGGGHTS default)."""
+    Measured with this engine: 0.535 (documented, docs/model.md §3 keeps the LIGGGHTS default)."""
     ratio, e_meas, _ = oblique_on_wall(e=0.64)
     assert ratio == pytest.approx(0.535, abs=2e-3)
     assert e_meas == pytest.approx(0.64, abs=2e-3)

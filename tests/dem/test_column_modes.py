@@ -1,10 +1,10 @@
 """A column of spheres on a frozen sphere under gravity: small oscillations about its rest state
-follow the linearised chain of Hertz contacts with the SPEC damping law.
+follow the linearised chain of Hertz contacts with the damping law of docs/model.md §3.3.
 
 Closed form (linear algebra): contact k carries the weight of the spheres above it, W_k; its
 rest overlap solves (4/3) E* sqrt(R*) delta_k^1.5 = W_k, its tangent stiffness is
 S_k = 2 E* sqrt(R* delta_k) and its damping gamma_k = -2 sqrt(5/6) beta sqrt(S_k m*_k)
-(m* = m/2 between free spheres, m at the frozen floor; SPEC §3). Displacements u about the rest
+(m* = m/2 between free spheres, m at the frozen floor; docs/model.md §3.3). Displacements u about the rest
 state obey m u'' = -K u - C u' with K, C tridiagonal from S_k, gamma_k, solved exactly with the
 matrix exponential. This checks the contact law where many contacts act together (what sets
 how long a tall bed rings after it has come to rest: the settling rule of

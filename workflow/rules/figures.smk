@@ -1,4 +1,4 @@
-# The paper's figures (SPEC section 5), PNG and PDF, from the aggregated products. Local rules:
+# The paper's figures (docs/model.md §5), PNG and PDF, from the aggregated products. Local rules:
 # on a cluster they run where Snakemake runs, not as a cluster job each.
 
 

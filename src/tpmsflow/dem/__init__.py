@@ -1,4 +1,4 @@
-"""Numba DEM engine: Hertz-Mindlin with tangential history + SJKR cohesion (SPEC §3).
+"""Numba DEM engine: Hertz-Mindlin with tangential history + SJKR cohesion (docs/model.md §3).
 
 Layers (each depends only on those above it): ``constants`` -> ``state`` -> ``neighbors``
 -> ``contact`` -> ``integrate`` -> ``observe`` -> ``run``.

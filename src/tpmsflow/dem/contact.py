@@ -1,4 +1,4 @@
-"""Contact law: Hertz + Mindlin tangential spring with history + SJKR cohesion (SPEC §3).
+"""Contact law: Hertz + Mindlin tangential spring with history + SJKR cohesion (docs/model.md §3).
 
 This is what LIGGGHTS computes for ``pair_style gran model hertz tangential history cohesion
 sjkr`` with its defaults (no force clamp, cohesion excluded from the Coulomb limit). The pair

@@ -173,7 +173,7 @@ properties:
         enum: [negative, positive]
         default: negative
   material:
-    description: contact law parameters (SPEC section 2); the same for powder-powder and powder-shell
+    description: contact law parameters (docs/model.md §2); the same for powder-powder and powder-shell
     unit: "-"
     type: object
     additionalProperties: false
