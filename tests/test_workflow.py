@@ -76,7 +76,7 @@ def test_lint_clean():
 def test_snakefmt_clean():
     snakefmt = shutil.which("snakefmt")
     if snakefmt is None:
-        pytest.skip("snakefmt not installed (pip install -e '.[dev]')")
+        pytest.skip("snakefmt not installed (pip install -e '.[test]')")
     proc = subprocess.run([snakefmt, "--check", "Snakefile", "workflow/rules"], cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
 
