@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -136,6 +137,27 @@ def test_cube_smaller_than_8d_raises():
 def test_phi_outside_range_raises(phi):
     with pytest.raises(ValueError, match=rf"phi = {phi}.*allowed: 0.3 < phi < 0.64"):
         packing.make_packing(10 * D, phi=phi)
+
+
+def test_jammed_packing_stops_early_with_the_reason():
+    """phi = 0.639 at L = 8 d (seed 2) jams near a largest overlap of 1e-2 d: the relaxation stops
+    once the overlap has not fallen 1 % below its best for stall_iter iterations, long before
+    max_iter, and says so (a jammed L = 12 d packing spent 13 min reaching max_iter before)."""
+    stall = 5000
+    with pytest.raises(RuntimeError, match=r"jammed.*stall_iter = 5000.*not reachable") as err:
+        packing.make_packing(8 * D, phi=0.639, seed=2, progress_every=0, stall_iter=stall)
+    best_it = int(re.search(r"\(iteration (\d+)\)", str(err.value)).group(1))
+    assert best_it + stall < 1_000_000  # stopped by the stall check, not by max_iter
+
+
+def test_eta_is_unknown_when_the_overlap_hardly_decays():
+    # overlap 1e-3 -> 0.9999e-3 d over 1000 iterations of 1 s each: ~7e7 s to 1e-6 d
+    hist = [(i * 1000, 1e-3 * (1 - 1e-4 * i), float(i * 1000)) for i in range(8)]
+    assert packing._eta(hist, 8000, 1e-3 * (1 - 8e-4), 1e-6, 8000.0).startswith("unknown (")
+    fast = [(i * 100, 1e-3 * 0.5 ** i, float(i)) for i in range(8)]  # halving every 100 it, 1 s
+    eta = packing._eta(fast, 800, 1e-3 * 0.5 ** 8, 1e-6, 8.0)
+    # log2(0.5**8 * 1e-3 / 1e-6) = 1.97 halvings of 1 s each
+    assert eta.startswith("0:00:02")
 
 
 def test_bad_diameter_raises():

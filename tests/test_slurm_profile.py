@@ -89,8 +89,11 @@ def test_test_sweep_through_slurm(tmp_path):
     """The .test sweep submitted through the profile (a one-node cluster without accounting:
     --slurm-no-account); the products exist and the cluster jobs ran on SLURM."""
     proc = subprocess.run(
+        # no accounting on the one-node cluster: job states from squeue (sacct has none to give;
+        # without this, Snakemake waits for ever for the first job to finish)
         [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--profile", str(PROFILE),
-         "--slurm-no-account", "--configfile", str(ROOT / ".test" / "config.yaml"), "--directory", str(tmp_path),
+         "--slurm-no-account", "--slurm-status-command", "squeue",
+         "--configfile", str(ROOT / ".test" / "config.yaml"), "--directory", str(tmp_path),
          "--latency-wait", "5"],
         capture_output=True, text=True, cwd=ROOT, timeout=3600)
     out = proc.stdout + proc.stderr

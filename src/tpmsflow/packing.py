@@ -443,6 +443,12 @@ def _n_cells(Lb, rc):
     return nc
 
 
+#: an ETA beyond this [s] (four weeks) is reported as unknown: the overlap has stopped decaying
+_ETA_MAX = 28 * 86400.0
+#: relative decrease of the largest overlap that counts as progress for the jamming check [1]
+STALL_PROGRESS = 0.01  # the message says 1 %
+
+
 def _eta(hist, it, max_ov, tol, now):
     """Time left to reach ``tol`` [s, as h:mm:ss], from the decay rate of log(largest overlap) and
     the wall time per iteration over the last quarter of the history (FIRE's overlaps decay about
@@ -454,13 +460,19 @@ def _eta(hist, it, max_ov, tol, now):
         return "unknown"
     rate = (math.log(ov0) - math.log(max_ov)) / (it - i0)  # e-folds per iteration
     left = math.log(max_ov / tol) / rate * (now - t0) / (it - i0)
+    if left > _ETA_MAX:
+        return "unknown (the largest overlap is hardly decreasing)"
     m, sec = divmod(int(round(left)), 60)
     return f"{m // 60}:{m % 60:02d}:{sec:02d} (from the overlap's recent decay rate)"
 
 
-def _relax(x, Lb, *, overlap_tol, max_iter, skin, dt0, dt_max, progress_every, progress_interval,
-           n_threads):
-    """FIRE minimisation of the harmonic energy in the periodic box; x (units of d) is modified."""
+def _relax(x, Lb, *, overlap_tol, max_iter, stall_iter, skin, dt0, dt_max, progress_every,
+           progress_interval, n_threads):
+    """FIRE minimisation of the harmonic energy in the periodic box; x (units of d) is modified.
+
+    Stops with ``RuntimeError`` after ``max_iter`` iterations, or earlier, as jammed, once the
+    largest overlap has not fallen by ``STALL_PROGRESS`` (1 %) of its best value for ``stall_iter``
+    iterations (a relaxable packing gets there in a few thousand: 1653 at L = 100 d)."""
     n = x.shape[0]
     nblk = (n + _BLOCK - 1) // _BLOCK
     rc = 1.0 + skin
@@ -502,6 +514,7 @@ def _relax(x, Lb, *, overlap_tol, max_iter, skin, dt0, dt_max, progress_every, p
         rebuild()
         it = 0
         max_ov = np.inf
+        best_ov, best_it = np.inf, 0
         restart, dt_old = False, dt
         while True:
             _forces(x, v, Lb, offsets, nbr, F, blk, nblk)
@@ -513,6 +526,14 @@ def _relax(x, Lb, *, overlap_tol, max_iter, skin, dt0, dt_max, progress_every, p
                 raise RuntimeError(
                     f"packing relaxation did not converge in max_iter = {max_iter} iterations: "
                     f"largest overlap {max_ov:.3e} d > overlap_tol = {overlap_tol:.3e} d")
+            if max_ov < best_ov * (1.0 - STALL_PROGRESS):
+                best_ov, best_it = max_ov, it
+            elif it - best_it >= stall_iter:
+                raise RuntimeError(
+                    f"packing relaxation jammed: the largest overlap has not fallen 1 % below its best, "
+                    f"{best_ov:.3e} d (iteration {best_it}), in stall_iter = {stall_iter} iterations "
+                    f"(now {max_ov:.3e} d); overlap_tol = {overlap_tol:.3e} d is not reachable at this "
+                    f"solid fraction and seed")
             P = float(np.sum(blk[:, 2]))
             ff = float(np.sum(blk[:, 3]))
             vv = float(np.sum(blk[:, 4]))
@@ -554,7 +575,8 @@ def _relax(x, Lb, *, overlap_tol, max_iter, skin, dt0, dt_max, progress_every, p
 
 
 def make_packing(L: float, d: float = params.D_PARTICLE, phi: float = params.PHI, seed: int = 0, *,
-                 overlap_tol: float = OVERLAP_TOL, max_iter: int = 1_000_000, skin: float = 0.3,
+                 overlap_tol: float = OVERLAP_TOL, max_iter: int = 1_000_000,
+                 stall_iter: int = 50_000, skin: float = 0.3,
                  dt0: float = 0.05, dt_max: float = 0.25, interior_margin: float = 2.0,
                  progress_every: int = 100, progress_interval: float = 30.0,
                  n_threads: int | None = None) -> xr.Dataset:
@@ -568,6 +590,9 @@ def make_packing(L: float, d: float = params.D_PARTICLE, phi: float = params.PHI
     seed : seed of ``numpy.random.default_rng`` [1]; same seed, same packing
     overlap_tol : stop the relaxation when the largest overlap is below this [1, in units of d]
     max_iter : give up (``RuntimeError``) after this many FIRE iterations [1]
+    stall_iter : give up earlier, as jammed (``RuntimeError``), when the largest overlap has not
+        fallen by 1 % for this many iterations [1]; a packing that relaxes needs a few thousand
+        iterations in all, a jammed one (phi near 0.64) would spend max_iter at a constant overlap
     skin : neighbour-list skin [1, in units of d]
     dt0, dt_max : initial and largest FIRE step [1, in units of sqrt(m/k)]
     interior_margin : the measured ``phi_measured`` is taken in the cube shrunk by this on every
@@ -597,7 +622,8 @@ def make_packing(L: float, d: float = params.D_PARTICLE, phi: float = params.PHI
     rng = np.random.default_rng(seed)
     x = rng.random((n, 3)) * Lb
     log.info("packing: L = %.4g d, N = %d, phi = %.4f, seed = %d", Lb, n, phi, seed)
-    x, info = _relax(x, Lb, overlap_tol=float(overlap_tol), max_iter=int(max_iter), skin=float(skin),
+    x, info = _relax(x, Lb, overlap_tol=float(overlap_tol), max_iter=int(max_iter),
+                     stall_iter=int(stall_iter), skin=float(skin),
                      dt0=float(dt0), dt_max=float(dt_max), progress_every=int(progress_every),
                      progress_interval=float(progress_interval), n_threads=n_threads)
     # independent check of the overlaps over all pairs (cell list with cutoff d)
