@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -60,6 +62,10 @@ def test_paper_table_verdicts(tmp_path):
     assert lines["| final retention below 1 %, Gyroid, k_c = 0"].endswith("| differs |")
     order = [ln for ln in table.splitlines() if "order of final retention at k_c = 0" in ln][0]
     assert order.endswith("| agrees |")
+    # every row has the header's four cells: a '|' inside a cell (|v_z|) is escaped
+    for ln in table.splitlines():
+        assert len(re.findall(r"(?<!\\)\|", ln)) == 5, ln
+    assert any(r"\|v_z\|" in ln for ln in table.splitlines())
 
 
 def test_missing_list_and_blocks(tmp_path):

@@ -346,3 +346,25 @@ def test_data_release_on_a_clone(sweep, tmp_path):
     assert counts["aggregate_retention"] == 1 and counts["figure_retention_vs_kc"] == 1
     # the gyroid k_c = 35 figures are not asked for: that case has no run
     assert "kinematics_gyroid_kc35" not in out and "kinematics_gyroid_kc0" in out
+
+
+def test_data_release_never_reruns_a_committed_run(sweep, tmp_path):
+    """On the machine that made the runs (Snakemake's metadata present, recording each run's
+    cell as its input), switching to release mode (rebuild_intermediates false) leaves every run
+    file standing: no input-set, parameter, code or mtime trigger re-runs it, a forced run of the
+    rule leaves it alone, and deleting one run makes exactly that run again."""
+    made = tmp_path / "made"
+    shutil.copytree(sweep, made, ignore=shutil.ignore_patterns("speed_vs_error"))
+    cfg = yaml.safe_load(TEST_CONFIG.read_text())
+    cfg["rebuild_intermediates"] = False
+    cfg.setdefault("early_stop", {})["window_t_star"] = 0.25  # a discharge parameter changed
+    release_cfg = tmp_path / "release.yaml"
+    release_cfg.write_text(yaml.safe_dump(cfg))
+    (made / "results" / "packings" / "L12_seed1.nc").touch()  # a newer packing upstream
+    out = snakemake("-n", "runs", workdir=made, configfile=release_cfg).out
+    assert "Nothing to be done" in out, out
+    out = snakemake("-n", "runs", "--forcerun", "discharge", workdir=made, configfile=release_cfg).out
+    assert "discharge" not in job_counts(out), out
+    (made / "results" / "runs" / "schwarz_p_kc0_L12_seed1.nc").unlink()
+    out = snakemake("-n", "runs", workdir=made, configfile=release_cfg).out
+    assert job_counts(out).get("discharge") == 1 and "schwarz_p_kc0_L12_seed1.nc" in out, out

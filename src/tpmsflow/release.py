@@ -180,6 +180,7 @@ def paper_table(rows: list[dict]) -> str:
                          f"({', '.join(name(r['geometry']) for r in have)}) | {'agrees' if ok else 'differs'} "
                          f"{'(within 25 %)' if kc == 0.0 else ''} |")
     speeds, text = paper.STATEMENTS["peak_speed"]
+    text = text.replace("|", r"\|")  # |v_z| inside a Markdown table cell
     for g, v in speeds.items():
         r = by_case.get((g, 0.0))
         if r is not None and math.isfinite(r["peak_speed"]):

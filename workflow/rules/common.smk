@@ -138,21 +138,37 @@ def list_figures():
 
 
 def get_cell(wildcards):
-    """The carved cell a discharge run starts from. With rebuild_intermediates false, a run whose
-    file exists (a data release) stands on its own: no input, so making another run's packing or
-    cell does not re-run it."""
-    cell = expand(
+    """The carved cell a discharge run starts from."""
+    return expand(
         res("cells/{geometry}_L{L}_seed{seed}_{shell}.nc"),
         geometry=wildcards.geometry,
         L=wildcards.L,
         seed=wildcards.seed,
         shell=SHELL_RULE,
     )[0]
-    if not config["rebuild_intermediates"]:
-        run = f"{RESULTS}/runs/{wildcards.geometry}_kc{wildcards.kc}_L{wildcards.L}_seed{wildcards.seed}.nc"
-        if Path(run).exists():
-            return []
-    return cell
+
+
+def committed_runs():
+    """Run files of a data release (rebuild_intermediates false) present now: no job makes them."""
+    if config["rebuild_intermediates"]:
+        return []
+    return sorted(p.name for p in Path(RESULTS, "runs").glob("*.nc"))
+
+
+def discharge_geometry_regex():
+    """The discharge rule's geometry wildcard. With rebuild_intermediates false, a run file that
+    exists (a committed run) is not an output of the rule: a negative lookahead over the rest of
+    the file name excludes it, so Snakemake reads it as a source file. No change of a script,
+    a parameter, an input or an mtime can then re-run it (were it an output, the rerun triggers
+    would re-run it: its recorded input set, the cell, differs from a release's, which has no
+    cell). To run it again, delete the file. Evaluated when the rule is parsed, after damaged
+    files were set aside (a damaged run file is then missing, and re-made)."""
+    alternatives = "|".join(ALL_GEOMETRIES)
+    names = committed_runs()
+    if not names:
+        return alternatives
+    excluded = "|".join(re.escape(n) for n in names)
+    return rf"(?!(?:{excluded})$)(?:{alternatives})"
 
 
 def get_seed(wildcards):

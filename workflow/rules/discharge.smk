@@ -1,4 +1,5 @@
-# One DEM discharge run per (geometry, k_c, L, seed): retention, kinematics, contacts.
+# One DEM discharge run per (geometry, k_c, L, seed): retention, kinematics, contacts. With
+# rebuild_intermediates false, a run file that exists is not made by this rule (a data release).
 
 
 rule discharge:
@@ -16,6 +17,9 @@ rule discharge:
         "logs/discharge/{geometry}_kc{kc}_L{L}_seed{seed}.log",
     benchmark:
         "benchmarks/discharge/{geometry}_kc{kc}_L{L}_seed{seed}.tsv"
+    wildcard_constraints:
+        # a committed run of a data release is a source file, never re-run (common.smk)
+        geometry=discharge_geometry_regex(),
     threads: config["run"]["threads"]
     resources:
         runtime=estimate_discharge_runtime,

@@ -34,11 +34,6 @@ with open(snakemake.log[0], "w", buffering=1) as log_file, open(attempts, "a", b
         log_file.write(text)
         kept.write(text)
 
-    if not snakemake.input:
-        raise SystemExit(
-            f"{snakemake.output[0]} is a committed run without its cell (rebuild_intermediates: "
-            "false); to run it again, delete the run file and run snakemake again"
-        )
     log(f"--- job {snakemake.rule} {snakemake.output[0]} started (threads {threads})")
     if threads < snakemake.threads:
         log(f"NUMBA_NUM_THREADS = {threads}: {threads} threads instead of the rule's {snakemake.threads}")
