@@ -8,9 +8,13 @@
 #   Cell size dominates every other error (results/speed_vs_error.md): at 30 d the necks are
 #   3.3x narrower in particle diameters, so cohesive cells arrest at lower k_c than at 100 d and
 #   their retentions are upper bounds, not the paper's numbers.
-# - k_c = 0, 15, 25, 35 kJ m-3: at 30 d k_c = 0 drains to a few percent and 35 arrests (Gyroid
-#   88 +- 2 %, Schwarz-P 99 %: results/packing_tolerance.md); 25 arrested part of the powder in
-#   the sleeping-particles study; 15 sits between: the retention-vs-k_c figure spans the rise.
+# - k_c = 0, 15, 25, 35 kJ m-3 span the rise at 30 d: final retention Schwarz-P 1.5, 2.4, 94.1
+#   (arrested), 99.6 % (arrested); Gyroid 2.6, 3.8, 43.8, 89.5 % (arrested) (seed 1, this config).
+# - Cost: 8 runs of 10 038 (Gyroid) and 12 282 (Schwarz-P) powder particles, 3.9e9 particle-steps
+#   in all; 28 min 44 s end to end on one core beside two L = 100 d runs (1.7-3.1e6 particle-steps/s
+#   per run). Alone on 2 cores (two runs side by side, ~7e6 particle-steps/s each) that is about
+#   5 min of discharge plus packing, carving, compilation and 23 figure jobs: about 10 min, not yet
+#   timed alone.
 # - Time in t* so the run covers the paper's normalised window: 8.25 t* (the paper's 0.25 s at
 #   100 d), sampled every 0.165 t* (its 5 ms); the snapshots are the paper's t*.
 # - dt = 1 us, skin 0.15 d and the 0.5 t* early-stop window are within the seed-to-seed noise of
