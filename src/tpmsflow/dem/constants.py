@@ -18,11 +18,6 @@ KIND_NAMES = {FREE: "free", FROZEN: "frozen"}
 FACES = ("-x", "+x", "-y", "+y", "-z", "+z")
 NO_EXIT = -1
 
-#: default neighbour skin, as a fraction of the largest particle diameter [1]
-DEFAULT_SKIN_OVER_D = 0.15
-#: default stability-guard overlap limit, as a fraction of the pair's mean diameter [1]
-DEFAULT_MAX_OVERLAP = 0.15
-
 #: number of fixed chunks for the drift kernel's max reductions; fixed (not the thread count)
 #: so that the reduction does not depend on how many threads run it
 N_CHUNKS = 64

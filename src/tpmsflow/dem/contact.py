@@ -14,13 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .. import params
 from .constants import FLOAT
 from ._sources import cache_ok
 
 #: the digest of the sibling sources this module's kernel compiles in (listed in
 #: ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`
 #: (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES_DIGEST = "40cd12dd1338da69"
+SOURCES_DIGEST = "d4dc35fa26e744ec"
 CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 #: layout of a pair-coefficient row (see :func:`pair_coefficients`)
@@ -30,7 +31,7 @@ N_PAIR_COEF = 7
 
 @dataclass(frozen=True)
 class Material:
-    """Contact material of one particle kind.
+    """Contact material of one particle kind; the defaults are the study's (:mod:`tpmsflow.params`).
 
     Parameters
     ----------
@@ -41,10 +42,10 @@ class Material:
     cohesion : SJKR cohesion energy density k_c [J m-3], >= 0
     """
 
-    young: float = 2.11e6
-    poisson: float = 0.3
-    restitution: float = 0.64
-    friction: float = 0.5
+    young: float = params.YOUNG
+    poisson: float = params.POISSON
+    restitution: float = params.RESTITUTION
+    friction: float = params.FRICTION
     cohesion: float = 0.0
 
     def __post_init__(self):

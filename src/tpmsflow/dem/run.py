@@ -7,9 +7,9 @@ import warnings
 import numba
 import numpy as np
 
-from .constants import (DEFAULT_MAX_OVERLAP, DEFAULT_SKIN_OVER_D, FACES, FLOAT, FREE, FROZEN,
-                        INDEX, N_CHUNKS, N_UNITS, NBR, NO_EXIT, STATUS_DONE, STATUS_REBUILD,
-                        STATUS_STEP_GUARD)
+from .. import params
+from .constants import (FACES, FLOAT, FREE, FROZEN, INDEX, N_CHUNKS, N_UNITS, NBR, NO_EXIT,
+                        STATUS_DONE, STATUS_REBUILD, STATUS_STEP_GUARD)
 from .contact import P_YSTAR, Material, pair_coefficients
 from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
                         initial_integrate, kick_factors, scratch, sleep_pass)
@@ -122,10 +122,11 @@ class Simulation:
         neighbour rebuild (LIGGGHTS ``boundary f f f``).
     material : :class:`Material` of the free particles (powder-powder contacts)
     wall_material : :class:`Material` of the frozen particles (default: ``material``)
-    dt : time step [s]
-    gravity : (3,) [m s-2]
-    skin : Verlet skin [m]; default 0.15 x the largest diameter
-    max_overlap : stability-guard limit on delta / (r_i + r_j) [1]
+    dt : time step [s] (default ``params.DT``)
+    gravity : (3,) [m s-2] (default ``params.GRAVITY`` along -z)
+    skin : Verlet skin [m]; default ``params.SKIN_OVER_D`` x the largest diameter
+    max_overlap : stability-guard limit on delta / (r_i + r_j) [1] (default
+        ``params.MAX_OVERLAP_OVER_D``)
     n_threads : Numba threads (default: Numba's default)
     remove_outside : remove evacuated particles at rebuilds (switch off only to measure it)
     integrate_frozen, frozen_pairs : measurement switches, off by default: integrate the frozen
@@ -144,9 +145,9 @@ class Simulation:
     """
 
     def __init__(self, state: State, box_lo, box_hi, material: Material | None = None,
-                 wall_material: Material | None = None, dt: float = 1e-6,
-                 gravity=(0.0, 0.0, -9.81), skin: float | None = None,
-                 max_overlap: float = DEFAULT_MAX_OVERLAP, n_threads: int | None = None,
+                 wall_material: Material | None = None, dt: float = params.DT,
+                 gravity=(0.0, 0.0, -params.GRAVITY), skin: float | None = None,
+                 max_overlap: float = params.MAX_OVERLAP_OVER_D, n_threads: int | None = None,
                  remove_outside: bool = True, integrate_frozen: bool = False,
                  frozen_pairs: bool = False, sleep_speed: float | None = None,
                  sleep_time: float | None = None):
@@ -159,7 +160,7 @@ class Simulation:
         if not np.all(self.hi > self.lo):
             raise ValueError(f"box_hi {self.hi} must exceed box_lo {self.lo} on every axis [m]")
         dmax = 2.0 * float(state.radius.max()) if state.n else 0.0
-        self.skin = DEFAULT_SKIN_OVER_D * dmax if skin is None else float(skin)
+        self.skin = params.SKIN_OVER_D * dmax if skin is None else float(skin)
         if not (self.skin > 0):
             raise ValueError(f"skin = {self.skin!r} m must be > 0")
         if not (0 < max_overlap < 1):

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import params
 from .constants import FLOAT, FREE, FROZEN, INDEX
 
 
@@ -46,7 +47,7 @@ def _as_vec3(name: str, a, n: int) -> np.ndarray:
     return a
 
 
-def make_state(position, radius, kind=None, density: float = 7980.0, velocity=None,
+def make_state(position, radius, kind=None, density: float = params.DENSITY, velocity=None,
                angular_velocity=None, ids=None) -> State:
     """Build and validate a :class:`State`.
 
@@ -55,7 +56,7 @@ def make_state(position, radius, kind=None, density: float = 7980.0, velocity=No
     position : (N, 3) array [m]
     radius : (N,) array or scalar [m], > 0
     kind : (N,) int array of ``FREE`` (0) / ``FROZEN`` (1); default all free
-    density : [kg m-3], > 0; mass = density * 4/3 pi r^3
+    density : [kg m-3], > 0; mass = density * 4/3 pi r^3 (default: the study's, ``params.DENSITY``)
     velocity, angular_velocity : (N, 3) [m s-1], [rad s-1]; default zero. Frozen particles
         must have zero velocity (they are never integrated).
     ids : (N,) int, unique; default 0..N-1
