@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from . import __version__, io, params, variables
+from . import __version__, io, params, tpms, variables
 
 #: cube faces in the engine's order (``Simulation.exits_per_face``)
 FACES = ("-x", "+x", "-y", "+y", "-z", "+z")
@@ -329,7 +329,7 @@ def make_simulation(cell: xr.Dataset, settings: dict, k_c: float, engine=None):
     state = engine.make_state(
         np.ascontiguousarray(cell["position"].values, dtype=float),
         np.ascontiguousarray(cell["radius"].values, dtype=float),
-        kind=np.where(kind == 1, engine.FROZEN, engine.FREE),
+        kind=np.where(kind == tpms.SHELL, engine.FROZEN, engine.FREE),
         density=settings["density"],
     )
     mat = engine.Material(
@@ -541,7 +541,7 @@ def _assemble(cell, settings, k_c, rec, sample_steps, snap_ts, n0, d, L, dt, T) 
     o_edges, f_edges = h0["o_edges"], h0["f_edges"]
     kind = np.asarray(cell["kind"].values)
     pos = np.asarray(cell["position"].values)
-    shell_sel = (kind == 1) & (np.abs(pos[:, 1]) < 0.5 * d)
+    shell_sel = (kind == tpms.SHELL) & (np.abs(pos[:, 1]) < 0.5 * d)
     retention = rec.n_inside / n0 if n0 else np.zeros(len(time))
     ds = xr.Dataset(
         {
@@ -570,7 +570,7 @@ def _assemble(cell, settings, k_c, rec, sample_steps, snap_ts, n0, d, L, dt, T) 
             "overlap_bin_bounds": (("overlap_bin", "bounds"), np.stack([o_edges[:-1], o_edges[1:]], axis=1)),
             "force_bin_bounds": (("force_bin", "bounds"), np.stack([f_edges[:-1], f_edges[1:]], axis=1)),
             "n_powder_initial": ((), n0),
-            "n_shell": ((), int(np.count_nonzero(kind == 1))),
+            "n_shell": ((), int(np.count_nonzero(kind == tpms.SHELL))),
         },
         coords={
             "time": ("time", time),

@@ -2,8 +2,9 @@
 
 Each dump is written twice, atomically: VTK XML unstructured grid of points (``.vtu``: ParaView,
 File > Open, then the "Point Gaussian" representation with radius as scale array) and extended
-XYZ (``.xyz``: OVITO, File > Load File; also ASE). Point data: ``id``, ``kind`` (0 = powder,
-1 = shell), ``radius`` [m], ``velocity`` [m s-1], ``force`` magnitude [N] (contacts + gravity).
+XYZ (``.xyz``: OVITO, File > Load File; also ASE). Point data: ``id``, ``kind`` (the carved
+cell's codes: ``tpms.POWDER`` = 0, ``tpms.SHELL`` = 1), ``radius`` [m], ``velocity`` [m s-1],
+``force`` magnitude [N] (contacts + gravity).
 The shell is written once (``shell.vtu``/``shell.xyz``); powder dumps are
 ``powder_<step>.vtu``/``.xyz`` with the simulated time in the file.
 """
@@ -14,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import atomic
+from . import atomic, tpms
 
 
 def _atomic_write(path: Path, text: str) -> None:
@@ -86,12 +87,12 @@ def write_dump(folder, stem, ids, kind, radius, position, velocity, force, time,
 def dump_shell(folder, sim, box):
     """The frozen particles, once."""
     z = np.zeros_like(sim.xw)
-    write_dump(folder, "shell", sim.pidw, np.ones(len(sim.xw), np.int64), sim.radw, sim.xw, z,
+    write_dump(folder, "shell", sim.pidw, np.full(len(sim.xw), tpms.SHELL, np.int64), sim.radw, sim.xw, z,
                np.zeros(len(sim.xw)), 0.0, box)
 
 
 def dump_powder(folder, sim, box):
     """The free particles still in the computation, at the current step."""
     force = np.linalg.norm(sim.f, axis=1)
-    write_dump(folder, f"powder_{sim.step:09d}", sim.pid, np.zeros(sim.n_free, np.int64),
+    write_dump(folder, f"powder_{sim.step:09d}", sim.pid, np.full(sim.n_free, tpms.POWDER, np.int64),
                sim.radius, sim.x, sim.v, force, sim.time, box)

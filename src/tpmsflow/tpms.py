@@ -49,7 +49,9 @@ SIDES = ("negative", "positive")
 #: default powder side (Schwarz-P: the central chamber)
 DEFAULT_SIDE = "negative"
 
-#: kind codes of a carved cell (docs/interfaces.md)
+#: kind codes of a carved cell (docs/interfaces.md): the file's convention, defined here where the
+#: cells are carved; ``discharge.make_simulation`` maps them to the engine's own kinds
+#: (``tpmsflow.dem.FREE``, ``FROZEN``), which are defined apart and may differ
 POWDER = 0
 SHELL = 1
 
