@@ -338,7 +338,7 @@ def make_simulation(cell: xr.Dataset, settings: dict, k_c: float, engine=None):
     )
     skin = settings.get("skin_over_d")
     sleep = {}
-    if settings.get("sleep_speed_over_sqrt_gd", 0.0) > 0:  # off unless asked for
+    if settings.get("sleep_speed_over_sqrt_gd", params.SLEEP_SPEED_OVER_SQRT_GD) > 0:  # off unless asked for
         sleep = {"sleep_speed": settings["sleep_speed_over_sqrt_gd"]
                  * math.sqrt(params.GRAVITY * settings["d"]),
                  "sleep_time": settings["sleep_window_t_star"] * params.time_scale(settings["L"])}
@@ -352,7 +352,7 @@ def make_simulation(cell: xr.Dataset, settings: dict, k_c: float, engine=None):
 
 def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, engine=None,
                   config: dict | None = None, sim=None, checkpoint=None,
-                  checkpoint_interval: float = 300.0, dump_dir=None) -> xr.Dataset:
+                  checkpoint_interval: float = params.CHECKPOINT_INTERVAL, dump_dir=None) -> xr.Dataset:
     """Discharge ``cell`` at cohesion ``k_c`` [J m-3] with ``settings`` (:func:`tpmsflow.config.run_settings`).
 
     ``log`` receives progress lines (t*, retention, particle-steps/s, ETA). ``config`` (the full

@@ -44,6 +44,8 @@ from . import params
 GEOMETRIES = ("schwarz_p", "gyroid", "diamond", "iwp", "frd", "i2y")
 #: shell classification rules
 SHELL_RULES = ("level_set", "distance")
+#: default shell rule (the paper's)
+DEFAULT_RULE = "level_set"
 #: which side of the shell holds the powder
 SIDES = ("negative", "positive")
 #: default powder side (Schwarz-P: the central chamber)
@@ -471,7 +473,7 @@ def _check_choice(name, value, allowed):
     return value
 
 
-def classify(geometry: str, xyz, L: float, rule: str = "level_set", thickness: float | None = None,
+def classify(geometry: str, xyz, L: float, rule: str = DEFAULT_RULE, thickness: float | None = None,
              side: str = DEFAULT_SIDE, d: float = params.D_PARTICLE, *,
              distance_method: str = "euclidean", distance=None) -> tuple[np.ndarray, dict]:
     """Label points: 1 shell, 0 powder (on ``side``), −1 deleted (the other side).
@@ -525,7 +527,7 @@ def classify(geometry: str, xyz, L: float, rule: str = "level_set", thickness: f
     return label, info
 
 
-def volume_fractions(geometry: str, L: float, rule: str = "level_set", thickness: float | None = None,
+def volume_fractions(geometry: str, L: float, rule: str = DEFAULT_RULE, thickness: float | None = None,
                      d: float = params.D_PARTICLE, *, distance_method: str = "euclidean",
                      n: int = 40) -> dict:
     """Fractions [1] of the cube volume with f < 0, f > 0, in the shell, and below / above it.
@@ -566,7 +568,7 @@ CARVED_METADATA = {
 }
 
 
-def carve(packing_ds: xr.Dataset, geometry: str, rule: str = "level_set", thickness: float | None = None,
+def carve(packing_ds: xr.Dataset, geometry: str, rule: str = DEFAULT_RULE, thickness: float | None = None,
           side: str = DEFAULT_SIDE, *, distance_method: str = "euclidean", n_bins: int = 48) -> xr.Dataset:
     """Carve a TPMS cell out of a packing: the shell (kind 1) and the powder on ``side`` (kind 0).
 
