@@ -8,8 +8,10 @@ read off its figures are not. Retentions are fractions [1] at the end of the run
 
 from __future__ import annotations
 
+from . import params
+
 #: cube edge of the study's cells [1, in units of d]
-L_OVER_D = 100
+L_OVER_D = params.L_OVER_D_PAPER
 
 #: final retention [1] at t* = 8.25 stated in the text, by (geometry, k_c [kJ m-3])
 FINAL_RETENTION = {
