@@ -23,7 +23,7 @@ import numpy as np
 import xarray as xr
 
 from . import config as cfgmod
-from . import io, packing, tpms
+from . import io, packing, params, tpms
 from .discharge import run_discharge
 
 log = logging.getLogger("packing_study")
@@ -48,10 +48,10 @@ def run_case(cfg: dict, geometry: str, k_c_kj: float, seed: int, tol: float, thr
     cell = tpms.carve(pk, geometry, cfg["shell"]["rule"], cfg["shell"]["thickness_over_d"] * d,
                       cfg["shell"]["side"])
     settings = dict(cfgmod.run_settings(cfg), threads=threads, progress_interval=1e9)
-    ds = run_discharge(cell, settings, k_c_kj * 1e3, log=lambda line: log.debug(line))
+    ds = run_discharge(cell, settings, params.kc_to_si(k_c_kj), log=lambda line: log.debug(line))
     ret = ds["retention"].values
     return {
-        "overlap_tol": tol, "seed": seed, "geometry": geometry, "k_c": k_c_kj * 1e3,
+        "overlap_tol": tol, "seed": seed, "geometry": geometry, "k_c": params.kc_to_si(k_c_kj),
         "max_overlap_over_d": float(pk.attrs["max_overlap_over_d"]),
         "contact_number_z": float(pk.attrs["contact_number_z"]),
         "q6_global": float(pk.attrs["q6_global"]), "q6_local_mean": float(pk.attrs["q6_local_mean"]),
@@ -100,7 +100,7 @@ def table(ds: xr.Dataset) -> str:
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for i in range(ds.sizes["case"]):
         r = {k: ds[k].values[i] for k in ds.data_vars}
-        lines.append(f"| {r['geometry']} | {r['k_c'] / 1e3:g} | {r['overlap_tol']:.0e} | {r['seed']} | "
+        lines.append(f"| {r['geometry']} | {params.kc_to_kj(r['k_c']):g} | {r['overlap_tol']:.0e} | {r['seed']} | "
                      f"{r['max_overlap_over_d']:.2e} | {r['contact_number_z']:.3f} | {r['q6_global']:.4f} | "
                      f"{r['q6_local_mean']:.4f} | {r['n_powder_initial']} | {100 * r['final_retention']:.2f} | "
                      f"{r['arrested_t_star']:.2f} |")
@@ -111,7 +111,7 @@ def table(ds: xr.Dataset) -> str:
         sel = (g == key[0]) & (k == key[1]) & (t == key[2])
         fr = 100 * ds["final_retention"].values[sel]
         sd = f"{fr.std(ddof=1):.2f}" if sel.sum() > 1 else "n/a"
-        lines.append(f"| {key[0]} | {key[1] / 1e3:g} | {key[2]:.0e} | {int(sel.sum())} | "
+        lines.append(f"| {key[0]} | {params.kc_to_kj(key[1]):g} | {key[2]:.0e} | {int(sel.sum())} | "
                      f"{ds['contact_number_z'].values[sel].mean():.3f} | {fr.mean():.2f} ± {sd} |")
     return "\n".join(lines) + "\n"
 

@@ -32,7 +32,7 @@ def label(da: xr.DataArray, name: str | None = None) -> str:
 
 def kc_kj(k_c: float) -> str:
     """Legend text of a k_c value stored in J m-3."""
-    return f"$k_c$ = {float(k_c) / 1e3:g} kJ m$^{{-3}}$"
+    return f"$k_c$ = {params.kc_to_kj(float(k_c)):g} kJ m$^{{-3}}$"
 
 
 def _band(ax, x, mean, std, **kw):
@@ -107,7 +107,7 @@ def plot_retention_vs_time(ds: xr.Dataset, geometry: str) -> Figure:
     g = ds.sel(geometry=geometry)
     at_scale = _is_paper_scale(ds)
     curves = [(kc_kj(k), g["retention_mean"].sel(k_c=k).values, g["retention_std"].sel(k_c=k).values,
-               _arrest_t_star(g, k_c=k), paper.stated_final(geometry, k / 1e3) if at_scale else None)
+               _arrest_t_star(g, k_c=k), paper.stated_final(geometry, params.kc_to_kj(k)) if at_scale else None)
               for k in g["k_c"].values if _has_run(g["retention_mean"].sel(k_c=k))]
     return _retention_panels(ds, curves, f"{GEOMETRY_LABELS.get(geometry, geometry)}: retention vs time")
 
@@ -118,7 +118,7 @@ def plot_retention_by_geometry(ds: xr.Dataset, k_c: float) -> Figure:
     at_scale = _is_paper_scale(ds)
     curves = [(GEOMETRY_LABELS.get(str(n), str(n)), g["retention_mean"].sel(geometry=n).values,
                g["retention_std"].sel(geometry=n).values, _arrest_t_star(g, geometry=n),
-               paper.stated_final(str(n), k_c / 1e3) if at_scale else None)
+               paper.stated_final(str(n), params.kc_to_kj(k_c)) if at_scale else None)
               for n in g["geometry"].values if _has_run(g["retention_mean"].sel(geometry=n))]
     return _retention_panels(ds, curves, f"retention by geometry, {kc_kj(k_c)}")
 
@@ -139,7 +139,7 @@ def plot_retention_vs_kc(ds: xr.Dataset) -> Figure:
         ok = np.isfinite(mean)
         if not ok.any():
             continue
-        kc = kc_all[ok] / 1e3
+        kc = params.kc_to_kj(kc_all[ok])
         yerr = np.where(np.isfinite(std[ok]), std[ok], 0.0)
         eb = ax.errorbar(kc, mean[ok], yerr=yerr, marker="o", capsize=3, label=GEOMETRY_LABELS.get(str(n), str(n)))
         c = eb[0].get_color()
@@ -149,7 +149,7 @@ def plot_retention_vs_kc(ds: xr.Dataset) -> Figure:
                     label=None if "arrest" in marked else "arrested (early stop)")
             marked.add("arrest")
         if at_scale:
-            for k in kc_all / 1e3:
+            for k in params.kc_to_kj(kc_all):
                 stated = paper.stated_final(str(n), k)
                 if stated is None:
                     continue

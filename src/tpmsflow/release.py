@@ -56,7 +56,7 @@ def run_row(path: Path) -> dict:
     status = {"arrested": f"arrested at t* = {arrest:.2f}", "empty": f"empty at t* = {arrest:.2f}"}.get(
         reason, "drained to the end" if r[-1] < 0.5 else "ran to the end")
     return {
-        "geometry": str(ds["geometry"].values), "k_c": float(ds["k_c"]) / 1e3, "seed": int(ds["seed"]),
+        "geometry": str(ds["geometry"].values), "k_c": params.kc_to_kj(float(ds["k_c"])), "seed": int(ds["seed"]),
         "L_over_d": L / float(ds["d"]), "n0": int(ds["n_powder_initial"]), "final": float(r[-1]),
         "t50": crossing_time(t, r, 0.5), "t10": crossing_time(t, r, 0.1), "status": status,
         "arrested": reason == "arrested",

@@ -313,7 +313,7 @@ def collect(plan_: Plan, paths: dict, open_run=None) -> xr.Dataset:
     dims = ("setting", "geometry", "k_c", "seed")
     ds = xr.Dataset(
         {m: (dims, v) for m, v in out.items()} | {"retention": (dims + ("t_star",), curves)},
-        coords={"setting": labels, "geometry": geoms, "k_c": np.array(kcs) * 1e3, "seed": seeds,
+        coords={"setting": labels, "geometry": geoms, "k_c": params.kc_to_si(np.array(kcs)), "seed": seeds,
                 "t_star": grid,
                 "replayed": ("setting", np.array([plan_.settings[x].source is not None for x in labels], np.int8))},
     )
@@ -422,7 +422,7 @@ def markdown(ds: xr.Dataset) -> str:
         f"{float(ds['wall_time'].where(ds['replayed'] == 0).sum()) / 60:.0f} min of single-thread wall time "
         "in all. One knob at a time is moved "
         "away from the default config (`config/config.yaml`); every setting is run for "
-        f"{len(cases)} cases ({', '.join(geoms)} x k_c = {', '.join(f'{k / 1e3:g}' for k in kcs)} kJ m-3) "
+        f"{len(cases)} cases ({', '.join(geoms)} x k_c = {', '.join(f'{params.kc_to_kj(k):g}' for k in kcs)} kJ m-3) "
         f"and {n_seeds} packing seeds, to t* = {float(ds['t_star'].values[-1]):g}. "
         "Errors are |difference of seed means| against the knob's reference (R: finest value); "
         "the noise floor is 2 sqrt(2/n) x the reference's seed-to-seed standard deviation. "
@@ -471,7 +471,7 @@ def markdown(ds: xr.Dataset) -> str:
     lines += ["", "## Per case", "",
               "Error (noise floor) per case; t in t*, retention as a fraction. Mean of the reference in "
               "the R row.", ""]
-    head = "| knob | value | " + " | ".join(f"{g} k_c={k / 1e3:g}: {m}" for g, k in cases
+    head = "| knob | value | " + " | ".join(f"{g} k_c={params.kc_to_kj(k):g}: {m}" for g, k in cases
                                             for m in ("t50*", "t10*", "final", "L²")) + " |"
     lines += [head, "|---|---|" + "---:|" * (4 * len(cases))]
     for r in range(ds.sizes["row"]):
@@ -547,7 +547,7 @@ def figure(ds: xr.Dataset, path_png, path_pdf=None) -> None:
             ax.xaxis.set_major_formatter(ScalarFormatter())
             ax.xaxis.set_minor_formatter(NullFormatter())
             if m_i == 0:
-                ax.set_title(f"{g}, k_c = {k / 1e3:g} kJ m$^{{-3}}$", fontsize=8)
+                ax.set_title(f"{g}, k_c = {params.kc_to_kj(k):g} kJ m$^{{-3}}$", fontsize=8)
             if c == 0:
                 ax.set_ylabel(f"{names[m]}: error / noise floor [1]", fontsize=8)
             if m_i == len(METRICS) - 1:

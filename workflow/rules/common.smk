@@ -15,6 +15,7 @@ from tpmsflow.config import (
     run_settings,
 )
 from tpmsflow import speed_vs_error as sve
+from tpmsflow.params import kc_to_si
 
 RESULTS = config["results_dir"].rstrip("/")
 
@@ -174,7 +175,7 @@ def get_shell_thickness(wildcards):
 
 def get_kc_si(wildcards):
     """Cohesion energy density of the run [J m-3] (config k_c is in kJ m-3)."""
-    return KC_KJ[wildcards.kc] * 1e3
+    return kc_to_si(KC_KJ[wildcards.kc])
 
 
 def get_run_settings(wildcards):

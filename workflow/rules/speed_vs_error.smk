@@ -9,7 +9,7 @@ rule sve_discharge:
     output:
         res("speed_vs_error/runs/{setting}/{geometry}_kc{kc}_seed{seed}.nc"),
     params:
-        k_c=lambda w: float(w.kc) * 1e3,
+        k_c=lambda w: kc_to_si(float(w.kc)),
         settings=sve_settings,
         run_config=sve_run_config,
         checkpoint=res(
