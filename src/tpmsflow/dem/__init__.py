@@ -1,7 +1,8 @@
 """Numba DEM engine: Hertz-Mindlin with tangential history + SJKR cohesion (docs/model.md §3).
 
 Layers (each depends only on those above it): ``constants`` -> ``state`` -> ``neighbors``
--> ``contact`` -> ``integrate`` -> ``observe`` -> ``run``.
+-> ``contact`` -> ``integrate`` -> ``observe`` -> ``run``. Their default values (material,
+density, time step, gravity, skin, stability limit) are the study's, from :mod:`tpmsflow.params`.
 """
 
 from .constants import FACES, FREE, FROZEN
