@@ -29,9 +29,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import (add_settle_arguments, check_settle_arguments,  # noqa: E402
-                    random_pack_in_box, settled_bed, settling_pack)
+                    random_pack_in_box, settled_bed)
 
 from tpmsflow.dem import Material, Simulation  # noqa: E402
+from tpmsflow.dem.scenes import settling_pack  # noqa: E402
 
 
 def peak_rss_mb() -> float:

@@ -65,11 +65,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scenes import floor_of_frozen, settling_pack  # noqa: E402
 from export_liggghts import material_fixes  # noqa: E402
 
 from tpmsflow import params  # noqa: E402
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state  # noqa: E402
+from tpmsflow.dem.scenes import floor_of_frozen, settling_pack  # noqa: E402
 
 D = params.D_PARTICLE
 RHO = params.DENSITY

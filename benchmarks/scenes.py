@@ -1,111 +1,26 @@
-"""Benchmark scenes shared by bench_engine.py, compare_peers.py, step_cost.py and
-thread_scaling.py: FCC blocks above a frozen floor, boxes of frozen spheres, relaxed random
-packs in such a box, and those packs settled to rest (kept as checkpoints in ``--cache``)."""
+"""The benchmarks' own part of their scenes, for bench_engine.py, step_cost.py and
+thread_scaling.py: the relaxed random packs of :func:`tpmsflow.dem.scenes.random_pack_in_box`
+kept in ``benchmarks/.cache``, and those packs settled to rest (kept as checkpoints in
+``--cache``). The scene builders themselves (FCC blocks above a frozen floor, boxes of frozen
+spheres, random packs in such a box) are :mod:`tpmsflow.dem.scenes`, shared with the tests."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from tpmsflow.dem import FREE, FROZEN, make_state
+from tpmsflow.dem import scenes as _scenes
 from tpmsflow.params import D_PARTICLE
 
-
-def fcc_block(nx, ny, nz, spacing, jitter, seed=0, d=D_PARTICLE):
-    """FCC lattice of nearest-neighbour distance ``spacing`` x d [1], jittered by <= jitter x d.
-
-    Returns positions [m] with the lowest sphere bottoms at z = 0 and x, y >= 0.
-    """
-    rng = np.random.default_rng(seed)
-    a = spacing * d * np.sqrt(2.0)  # cubic cell edge
-    base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
-    ii, jj, kk = np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij")
-    cells = np.stack([ii.ravel(), jj.ravel(), kk.ravel()], axis=1)
-    pos = (cells[:, None, :] + base[None, :, :]).reshape(-1, 3) * a
-    pos += rng.uniform(-jitter, jitter, pos.shape) * d
-    pos -= pos.min(axis=0)
-    pos += d / 2
-    return pos
-
-
-def floor_of_frozen(xmax, ymax, z, d=D_PARTICLE):
-    """A square layer of frozen spheres (spacing d) covering [0, xmax] x [0, ymax] at height z."""
-    xs = np.arange(-d, xmax + 2 * d, d)
-    ys = np.arange(-d, ymax + 2 * d, d)
-    gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    return np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], axis=1)
-
-
-def settling_pack(n_target, seed=0, d=D_PARTICLE, spacing=1.08, jitter=0.03):
-    """~n_target free spheres in an FCC block (solid fraction ~0.59) above a frozen floor.
-
-    Returns (state, box_lo, box_hi): the box leaves room on every side so nothing leaves it.
-    """
-    # block with roughly square footprint, height ~ 1.2 x width
-    per = max(1, round((n_target / 4 / 1.2) ** (1 / 3)))
-    nx = ny = per
-    nz = max(1, round(n_target / (4 * nx * ny)))
-    free = fcc_block(nx, ny, nz, spacing, jitter, seed, d)
-    free[:, 2] += d  # above the floor centres at z = 0 (floor top at d/2)
-    floor = floor_of_frozen(free[:, 0].max(), free[:, 1].max(), 0.0, d)
-    pos = np.concatenate([free, floor])
-    kind = np.concatenate([np.full(len(free), FREE), np.full(len(floor), FROZEN)])
-    state = make_state(pos, d / 2, kind=kind)
-    lo = pos.min(axis=0) - 5 * d
-    hi = pos.max(axis=0) + 5 * d
-    return state, lo, hi
-
-
-def frozen_box_walls(lo, hi, d=D_PARTICLE, top=False):
-    """Square lattices (spacing d) of frozen spheres one diameter outside [lo, hi] (so a free
-    centre anywhere in [lo, hi] does not overlap them): floor, four sides, and optionally a lid.
-    Returns (M, 3) positions [m]."""
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    walls = []
-    for axis in range(3):
-        sides = [(lo[axis] - d)] + ([hi[axis] + d] if (axis < 2 or top) else [])
-        a, b = [ax for ax in range(3) if ax != axis]
-        ua = np.arange(lo[a] - d, hi[a] + 1.5 * d, d)
-        ub = np.arange(lo[b] - d, hi[b] + 1.5 * d, d)
-        ga, gb = np.meshgrid(ua, ub, indexing="ij")
-        for c in sides:
-            p = np.empty((ga.size, 3))
-            p[:, axis], p[:, a], p[:, b] = c, ga.ravel(), gb.ravel()
-            walls.append(p)
-    w = np.concatenate(walls)
-    # drop duplicates along the edges
-    key = np.round(w / (1e-3 * d)).astype(np.int64)
-    _, idx = np.unique(key, axis=0, return_index=True)
-    return w[np.sort(idx)]
+#: where the packings of :func:`random_pack_in_box` are kept (gitignored)
+CACHE = Path(__file__).resolve().parent / ".cache"
 
 
 def random_pack_in_box(n_target, seed=0, d=D_PARTICLE, cache=None):
-    """A relaxed random packing (phi = 0.62, tpmsflow.packing) of ~n_target spheres in a cube,
-    inside an open-topped box of frozen spheres; gravity makes it a dense settled bed.
-
-    Returns (state, box_lo, box_hi). Packings are cached as .npz under ``cache``.
-    """
-    from pathlib import Path
-
-    from tpmsflow.packing import make_packing
-    from tpmsflow.params import PHI
-
-    L = (n_target * np.pi / (6 * PHI)) ** (1 / 3) * d
-    cache = Path(cache or Path(__file__).resolve().parent / ".cache")
-    f = cache / f"pack_{n_target}_{seed}.npz"
-    if f.exists():
-        pos = np.load(f)["position"]
-    else:
-        ds = make_packing(L, d=d, seed=seed)
-        pos = ds["position"].values
-        cache.mkdir(parents=True, exist_ok=True)
-        np.savez(f, position=pos)
-    a = L / 2
-    lo, hi = np.full(3, -a), np.full(3, a)
-    walls = frozen_box_walls(lo, hi, d)
-    allpos = np.concatenate([pos, walls])
-    kind = np.concatenate([np.full(len(pos), FREE), np.full(len(walls), FROZEN)])
-    state = make_state(allpos, d / 2, kind=kind)
-    return state, lo - 3 * d, hi + 3 * d
+    """:func:`tpmsflow.dem.scenes.random_pack_in_box` with its packing kept in ``cache``
+    (default :data:`CACHE`, ``benchmarks/.cache``): (state, box_lo, box_hi) [m]."""
+    return _scenes.random_pack_in_box(n_target, seed, d, cache or CACHE)
 
 
 def median_speed(sim):

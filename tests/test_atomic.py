@@ -46,10 +46,8 @@ def test_netcdf_results_get_the_umask_mode(tmp_path, umask):
 
 
 def test_checkpoints_get_the_umask_mode(tmp_path, umask):
-    sys.path.insert(0, str(ROOT / "tests" / "dem"))
-    from test_invariants import draining_box
-
     from tpmsflow.dem import Material, Simulation
+    from tpmsflow.dem.scenes import draining_box
 
     st, lo, hi = draining_box(3)
     path = Simulation(st, lo, hi, Material(), dt=1e-6).save(tmp_path / "c.npz")

@@ -3,30 +3,13 @@ a cell every powder particle leaves ("empty") and a closed shell none can leave 
 
 import numpy as np
 import pytest
-import xarray as xr
 
 from test_resume import settings_for
 from tpmsflow import params
+from tpmsflow.dem.scenes import lattice, synthetic_cell
 from tpmsflow.discharge import make_simulation, run_discharge
 
 D = 45e-6
-
-
-def synthetic_cell(pos, kind, L):
-    n = len(pos)
-    return xr.Dataset(
-        {"position": (("particle", "axis"), np.asarray(pos, float)),
-         "radius": ("particle", np.full(n, D / 2)),
-         "kind": ("particle", np.asarray(kind, np.int8))},
-        coords={"axis": ["x", "y", "z"]},
-        attrs={"L": L, "geometry": "synthetic", "seed": 0, "shell_rule": "none"},
-    )
-
-
-def lattice(n_side, spacing, centre=(0.0, 0.0, 0.0)):
-    g = (np.arange(n_side) - (n_side - 1) / 2) * spacing
-    p = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
-    return p + np.asarray(centre)
 
 
 def test_cell_that_empties_stops_as_empty():

@@ -5,11 +5,14 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from test_early_stop import D, synthetic_cell
 from test_resume import settings_for
 from tpmsflow.dem import StabilityError
+from tpmsflow.dem.scenes import synthetic_cell
 from tpmsflow.discharge import run_discharge
 from tpmsflow.packing import make_packing, n_particles
+from tpmsflow.params import D_PARTICLE
+
+D = D_PARTICLE  # [m]
 
 
 def _max_overlap_over_d(pos, box):

@@ -9,14 +9,15 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from test_early_stop import D, lattice, synthetic_cell
 from test_resume import settings_for
 from tpmsflow import config as tconfig
 from tpmsflow import params
 from tpmsflow import speed_vs_error as sve
+from tpmsflow.dem.scenes import lattice, synthetic_cell
 from tpmsflow.discharge import run_discharge
 
 ROOT = Path(__file__).resolve().parents[1]
+D = params.D_PARTICLE  # [m]
 
 
 @pytest.fixture(scope="module")

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from test_hard_cases import frozen_shell_slab
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state
+from tpmsflow.dem.scenes import frozen_shell_slab
 from conftest import BIG, D, R
 
 

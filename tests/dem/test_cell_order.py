@@ -5,10 +5,11 @@ force units race-free, its 1-vs-2-thread bitwise equality and its checkpoints.""
 import numpy as np
 import pytest
 
-from test_invariants import assert_lists_exact, dense_pack, unit_steps
+from test_invariants import assert_lists_exact, unit_steps
 from tpmsflow.dem import Material, Simulation
 from tpmsflow.dem import neighbors
 from tpmsflow.dem.neighbors import cell_rows
+from tpmsflow.dem.scenes import dense_pack
 
 
 def _all_cells(rows, nc):

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from test_invariants import draining_box
 from tpmsflow.dem import CheckpointError, Material, Simulation
+from tpmsflow.dem.scenes import draining_box
 
 
 def fields(sim):

@@ -44,11 +44,12 @@ def test_free_frozen_lists_skip_far_particles_and_stay_exact():
     frozen neighbour cell and are skipped; the free-frozen list is brute force's, and the same
     as a build that scans every particle."""
     import pathlib
-    import sys
-    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "benchmarks"))
-    from scenes import random_pack_in_box
 
-    st, lo, hi = random_pack_in_box(3000)
+    from tpmsflow.dem.scenes import random_pack_in_box
+
+    # the packing takes minutes to make: kept where the benchmarks keep theirs (gitignored)
+    cache = pathlib.Path(__file__).resolve().parents[2] / "benchmarks" / ".cache"
+    st, lo, hi = random_pack_in_box(3000, cache=cache)
     sim = Simulation(st, lo, hi, Material(cohesion=35e3), dt=1e-6)
     sim.run(300)
     sim._rebuild()

@@ -6,18 +6,9 @@ import pytest
 from scipy.optimize import brentq
 
 from conftest import BIG, D, R, mass, ystar
-from test_invariants import dense_pack
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, StabilityError, lens_area, make_state
+from tpmsflow.dem.scenes import dense_pack, frozen_shell_slab, gas_in_frozen_box
 from tpmsflow.params import GRAVITY
-
-
-def frozen_shell_slab(layers=4, n=6):
-    """A 4 d thick slab of frozen spheres (simple cubic, spacing d) below z = 0, top layer centres
-    at z = -R; returns positions [m] (the top-layer sphere under the origin is at (0, 0, -R))."""
-    g = (np.arange(n) - n // 2) * D
-    z = -R - D * np.arange(layers)
-    a, b, c = np.meshgrid(g, g, z, indexing="ij")
-    return np.stack([a.ravel(), b.ravel(), c.ravel()], 1)
 
 
 def impact(v, dt=1e-6, e=0.64):
@@ -107,8 +98,6 @@ def test_long_run_round_off_resting_pile_stays_at_rest():
     kinetic energy per particle stays ~1e-25 m g d and the potential energy drifts ~1e-15 m g d
     per particle over 2e5 steps; the bounds below leave 10^6-10^13 of margin and still catch any
     creep that moves the pile by 1e-9 d."""
-    from test_invariants import gas_in_frozen_box
-
     st, lo, hi = gas_in_frozen_box(n_side=4, speed=0.0, seed=1)
     sim = Simulation(st, lo, hi, Material(restitution=0.64, friction=0.5), dt=1e-6, n_threads=1)
     sim.run(100_000)  # settle

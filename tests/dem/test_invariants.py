@@ -6,34 +6,7 @@ import pytest
 from conftest import BIG, D, R
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, StabilityError, make_state
 from tpmsflow.dem.neighbors import brute_force_pairs
-
-
-def gas_in_frozen_box(n_side=10, speed=0.2, seed=0, walls=True):
-    """n_side^3 free spheres on a loose lattice with random velocities, inside a closed box of
-    frozen spheres (walls=True) or alone (walls=False)."""
-    rng = np.random.default_rng(seed)
-    spacing = 1.6 * D
-    g = (np.arange(n_side) + 0.5) * spacing
-    free = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
-    free += rng.uniform(-0.2, 0.2, free.shape) * D
-    vel = rng.normal(0, speed / np.sqrt(3), free.shape)
-    vel -= vel.mean(0)
-    edge = n_side * spacing
-    pos, kind, v = [free], [np.full(len(free), FREE)], [vel]
-    if walls:
-        s = np.arange(-0.5 * D, edge + 0.6 * D, 0.9 * D)
-        a, b = np.meshgrid(s, s, indexing="ij")
-        a, b = a.ravel(), b.ravel()
-        faces = []
-        for c in (-0.5 * D, edge + 0.5 * D):
-            faces += [np.stack([np.full_like(a, c), a, b], 1), np.stack([a, np.full_like(a, c), b], 1),
-                      np.stack([a, b, np.full_like(a, c)], 1)]
-        wall = np.unique(np.round(np.concatenate(faces) / (1e-3 * D)).astype(np.int64), axis=0) * (1e-3 * D)
-        pos.append(wall)
-        kind.append(np.full(len(wall), FROZEN))
-        v.append(np.zeros_like(wall))
-    st = make_state(np.concatenate(pos), R, kind=np.concatenate(kind), velocity=np.concatenate(v))
-    return st, (-3 * D,) * 3, (edge + 3 * D,) * 3
+from tpmsflow.dem.scenes import dense_pack, draining_box, gas_in_frozen_box, settling_pack
 
 
 def test_energy_conserved_elastic_frictionless_gas():
@@ -153,13 +126,6 @@ def test_neighbor_list_equals_brute_force(seed):
     check()
 
 
-def draining_box(n_side=10, seed=1):
-    """A loose block of free spheres above an open floor (nothing stops them)."""
-    st, lo, hi = gas_in_frozen_box(n_side, speed=0.05, seed=seed, walls=False)
-    edge = np.asarray(hi) - 3 * D
-    return st, np.zeros(3), edge
-
-
 def test_mass_conservation_and_exit_faces():
     st, lo, hi = draining_box(6)
     sim = Simulation(st, lo, hi, Material(cohesion=10e3), dt=1e-6)
@@ -192,13 +158,6 @@ def test_particle_leaving_through_side_and_top():
     faces = dict(zip(ex["id"].tolist(), ex["face"].tolist()))
     assert faces == {0: 0, 1: 5}
     assert ex["time"][list(ex["id"]).index(0)] == pytest.approx(0.5 * D / 0.5, abs=2e-6)
-
-
-def dense_pack(n_target=3000):
-    import sys, pathlib
-    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "benchmarks"))
-    from scenes import settling_pack
-    return settling_pack(n_target, spacing=1.0, jitter=0.02)
 
 
 def test_stability_guard_fires_for_large_dt():
@@ -337,9 +296,6 @@ def _landing_lattice(steps=3500):
     """A 3000-sphere lattice (spacing 1.08 d) fallen onto its frozen floor for ``steps``
     steps: contacts in the lowest layers only (the 10k falling scene of compare_peers.py in
     small), freshly rebuilt."""
-    import sys, pathlib
-    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "benchmarks"))
-    from scenes import settling_pack
     st, lo, hi = settling_pack(3000)
     sim = Simulation(st, lo, hi, Material(), dt=1e-6)
     sim.run(steps)
