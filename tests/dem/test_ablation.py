@@ -5,11 +5,14 @@ import pytest
 
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state
 from tpmsflow.dem.scenes import frozen_shell_slab
-from conftest import BIG, D, R
+from tpmsflow.params import D_PARTICLE
+
+D = D_PARTICLE  # [m]
+R = D / 2
 
 
 @pytest.mark.parametrize("switch", ["integrate_frozen", "frozen_pairs"])
-def test_measurement_switches_leave_results_bitwise_unchanged(switch):
+def test_measurement_switches_leave_results_bitwise_unchanged(switch, big):
     wall = frozen_shell_slab()
     rng = np.random.default_rng(1)
     free = np.stack([rng.uniform(-2, 2, 20) * D, rng.uniform(-2, 2, 20) * D,
@@ -19,7 +22,7 @@ def test_measurement_switches_leave_results_bitwise_unchanged(switch):
     out = []
     for on in (False, True):
         st = make_state(pos, R, kind=kind)
-        sim = Simulation(st, *BIG, Material(cohesion=35e3), dt=1e-6, **{switch: on})
+        sim = Simulation(st, *big, Material(cohesion=35e3), dt=1e-6, **{switch: on})
         sim.run(3000, every=700, callback=lambda s: None)
         out.append((sim.x.copy(), sim.v.copy(), sim.histw.copy(), sim.contacts()["overlap"]))
     assert len(out[0][3]) > 0

@@ -5,7 +5,6 @@ force units race-free, its 1-vs-2-thread bitwise equality and its checkpoints.""
 import numpy as np
 import pytest
 
-from test_invariants import assert_lists_exact, unit_steps
 from tpmsflow.dem import Material, Simulation
 from tpmsflow.dem import neighbors
 from tpmsflow.dem.neighbors import cell_rows
@@ -72,7 +71,7 @@ def _bed(threads=None, steps=400):
     return sim
 
 
-def test_blocked_order_lists_and_units(blocked, monkeypatch):
+def test_blocked_order_lists_and_units(blocked, monkeypatch, assert_lists_exact, unit_steps):
     """On a bed binned in the blocked order: the lists equal brute force, the one-scan build
     and its count + fill fallback give the same lists entry for entry (both in scan order,
     which the force kernel's summation order follows), and every half-list pair of a row in

@@ -4,10 +4,13 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from conftest import D, R, mass, pair, ystar
 from tpmsflow.dem import lens_area
+from tpmsflow.params import D_PARTICLE
 
 pytestmark = pytest.mark.nojit_ok
+
+D = D_PARTICLE  # [m]
+R = D / 2
 
 
 def collide(sim, max_steps=200000, chunk=1, free_index=0):
@@ -25,10 +28,10 @@ def collide(sim, max_steps=200000, chunk=1, free_index=0):
     return np.array(trace)
 
 
-def test_hertz_head_on_peak_overlap_force_and_duration():
+def test_hertz_head_on_peak_overlap_force_and_duration(make_pair, mass, ystar):
     v = 0.2  # approach speed [m s-1]
     dt = 2e-8
-    sim = pair(v, e=1.0, mu=0.0, dt=dt)
+    sim = make_pair(v, e=1.0, mu=0.0, dt=dt)
     tr = collide(sim, chunk=1)
     ms = mass() / 2
     rs = R / 2
@@ -57,15 +60,16 @@ def measured_e(sim, v):
 
 @pytest.mark.parametrize("frozen", [False, True], ids=["free-free", "free-frozen"])
 @pytest.mark.parametrize("e", [0.1, 0.3, 0.5, 0.64, 0.9])
-def test_restitution_resolved(e, frozen):
+def test_restitution_resolved(e, frozen, make_pair):
     v = 0.1
-    sim = pair(v, e=e, mu=0.5, frozen=frozen, dt=5e-8)  # ~400 steps per contact
+    sim = make_pair(v, e=e, mu=0.5, frozen=frozen, dt=5e-8)  # ~400 steps per contact
     assert measured_e(sim, v) == pytest.approx(e, abs=1e-3)
 
 
-def nominal_dt_shortfall(frozen, e=0.64, v=0.1, dt=1e-6, n_phase=10):
+def nominal_dt_shortfall(pair, frozen, e=0.64, v=0.1, dt=1e-6, n_phase=10):
     """Relative shortfall (e - e_measured)/e at dt, averaged over n_phase contact-onset phases
-    (the initial gap spread uniformly over one step's travel v dt), and its spread."""
+    (the initial gap spread uniformly over one step's travel v dt), and its spread; ``pair``:
+    the ``make_pair`` fixture."""
     es = np.array([measured_e(pair(v, e=e, mu=0.5, frozen=frozen, dt=dt,
                                    gap=(k + 0.5) / n_phase * v * dt), v)
                    for k in range(n_phase)])
@@ -78,51 +82,53 @@ EXPECTED_SHORTFALL = {False: 0.00366, True: 0.00281}
 
 
 @pytest.mark.parametrize("frozen", [False, True], ids=["free-free", "free-frozen"])
-def test_restitution_at_nominal_dt_shortfall(frozen):
+def test_restitution_at_nominal_dt_shortfall(frozen, make_pair):
     """At dt = 1 us a contact lasts ~21 steps; with forces from half-step velocities the
     measured e depends on where in a step the contact starts (about +-1 %), and on average
     comes out a few tenths of a percent low, as in LIGGGHTS (SPEC §6)."""
-    mean, lo, hi = nominal_dt_shortfall(frozen)
+    mean, lo, hi = nominal_dt_shortfall(make_pair, frozen)
     assert 0.0 < mean < 0.01
     assert mean == pytest.approx(EXPECTED_SHORTFALL[frozen], abs=5e-4)
     assert -0.015 < lo < hi < 0.015
 
 
-def sjkr_root(kc):
+def sjkr_root(ystar, kc):
+    """The overlap [m] at which Hertz balances SJKR cohesion kc [J m-3] between two spheres
+    (``ystar``: the fixture)."""
     rs, es = R / 2, ystar()
     g = lambda d: 4 / 3 * es * np.sqrt(rs) * d**1.5 - kc * lens_area(2 * R - d, R, R)
     return brentq(g, 1e-12 * D, 0.1 * D, xtol=1e-20, rtol=1e-15)
 
 
 @pytest.mark.parametrize("kc", [10e3, 35e3, 45e3])
-def test_sjkr_equilibrium_overlap(kc):
-    d_eq = sjkr_root(kc)
+def test_sjkr_equilibrium_overlap(kc, make_pair, ystar):
+    d_eq = sjkr_root(ystar, kc)
     # start at rest 5 % beyond the equilibrium overlap; damping settles the pair onto it
-    sim = pair(0.0, e=0.64, mu=0.5, kc=kc, dt=5e-7, gap=-1.05 * d_eq)
+    sim = make_pair(0.0, e=0.64, mu=0.5, kc=kc, dt=5e-7, gap=-1.05 * d_eq)
     sim.run(20000)  # ~500 contact periods: the damped oscillation has died out
     c = sim.contacts()
     assert c["overlap"][0] == pytest.approx(d_eq, rel=1e-6)
 
 
-def test_sjkr_closed_form_limits():
+def test_sjkr_closed_form_limits(ystar):
     """SPEC §6: the small-overlap limit R*(3 pi kc/(2E*))^2 is 0.5 % / 0.8 % above the root."""
     rs, es = R / 2, ystar()
     for kc, excess, ratio in ((35e3, 0.005, 0.0050), (45e3, 0.008, 0.0083)):
         limit = rs * (3 * np.pi * kc / (2 * es)) ** 2
-        root = sjkr_root(kc)
+        root = sjkr_root(ystar, kc)
         assert limit / root - 1 == pytest.approx(excess, abs=1e-3)
         assert root / D == pytest.approx(ratio, abs=1e-4)
 
 
-def oblique_on_wall(e, vn=0.1, vt=0.5):
-    """Oblique impact on a frozen sphere 1000x larger (locally flat: the normal barely turns).
-    Returns (tangential/normal impulse, normal rebound ratio, spin [rad s-1])."""
-    from conftest import BIG
+def oblique_on_wall(box, e, vn=0.1, vt=0.5):
+    """Oblique impact on a frozen sphere 1000x larger (locally flat: the normal barely turns),
+    in ``box`` (lo, hi) [m]. Returns (tangential/normal impulse, normal rebound ratio, spin
+    [rad s-1])."""
     from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state
     big = 1000 * R
     x = [[0.0, 0.0, 0.0], [R + big + 1e-9, 0.0, 0.0]]
     st = make_state(x, [R, big], kind=[FREE, FROZEN], velocity=[[vn, vt, 0.0], [0, 0, 0]])
-    sim = Simulation(st, *BIG, material=Material(restitution=e, friction=0.5), dt=2e-8,
+    sim = Simulation(st, *box, material=Material(restitution=e, friction=0.5), dt=2e-8,
                      gravity=(0, 0, 0), skin=0.15 * D)
     sim.run(int(6e-5 / sim.dt))
     assert sim.contacts()["overlap"].size == 0
@@ -132,11 +138,11 @@ def oblique_on_wall(e, vn=0.1, vt=0.5):
     return dpt / dpn, -sim.v[0, 0] / vn, abs(sim.w[0, 2])
 
 
-def test_gross_sliding_impulse_ratio_on_frozen_wall():
+def test_gross_sliding_impulse_ratio_on_frozen_wall(big):
     """v_t / v_n = 5 > 3.5 mu (1 + e): the contact slides throughout, so the tangential impulse
     is mu times the normal one, and the spin-up follows rigid-body theory 5/2 mu (1+e) v_n / R.
     Undamped normal (e = 1), so the normal force never turns attractive."""
-    ratio, e_meas, spin = oblique_on_wall(e=1.0)
+    ratio, e_meas, spin = oblique_on_wall(big, e=1.0)
     assert ratio == pytest.approx(0.5, rel=1e-2)
     assert e_meas == pytest.approx(1.0, abs=3e-3)  # the normal turns by ~v_t t_c / R_wall
     # the lever arm is R - delta/2 (LIGGGHTS), not R: ~1.6 % less spin at this overlap
@@ -144,25 +150,24 @@ def test_gross_sliding_impulse_ratio_on_frozen_wall():
     assert spin < 2.5 * 0.5 * 2.0 * 0.1 / R
 
 
-def test_gross_sliding_with_damping_limit_uses_abs_normal_force():
+def test_gross_sliding_with_damping_limit_uses_abs_normal_force(big):
     """With damping (e = 0.64) the Hertz + damping force turns attractive at the end of the
     contact; LIGGGHTS's limit mu |F_n| still applies there, so the impulse ratio exceeds mu.
     Measured with this engine: 0.535 (documented, SPEC §3 keeps the LIGGGHTS default)."""
-    ratio, e_meas, _ = oblique_on_wall(e=0.64)
+    ratio, e_meas, _ = oblique_on_wall(big, e=0.64)
     assert ratio == pytest.approx(0.535, abs=2e-3)
     assert e_meas == pytest.approx(0.64, abs=2e-3)
 
 
-def test_oblique_free_free_conserves_momentum_and_angular_momentum():
+def test_oblique_free_free_conserves_momentum_and_angular_momentum(big, mass):
     """Linear and angular momentum (orbital + spin) of an oblique, frictional free-free impact
     are conserved to round-off: contact forces are equal and opposite and act at one point."""
-    from conftest import BIG
     from tpmsflow.dem import Material, Simulation, make_state
     vn, vt = 0.1, 0.3
     x = [[0.0, 0.0, 0.0], [D + 1e-9, 0.0, 0.0]]
     v = [[vn / 2, vt / 2, 0.0], [-vn / 2, -vt / 2, 0.0]]
     st = make_state(x, R, velocity=v)
-    sim = Simulation(st, *BIG, material=Material(restitution=0.64, friction=0.5),
+    sim = Simulation(st, *big, material=Material(restitution=0.64, friction=0.5),
                      dt=2e-8, gravity=(0, 0, 0))
 
     def ang_mom(s):

@@ -15,18 +15,21 @@ import numpy as np
 import pytest
 from scipy.linalg import eigh, expm
 
-from conftest import BIG, D, R, mass, ystar
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state
 from tpmsflow.dem.contact import damping_beta
+from tpmsflow.params import D_PARTICLE
 
 pytestmark = pytest.mark.nojit_ok  # ~6 s as plain Python
 
 G = 9.81  # [m s-2]
+D = D_PARTICLE  # [m]
+R = D / 2
 
 
-def chain(n, e):
+def chain(n, e, mass, ystar):
     """Rest overlaps delta (n,) [m] of contacts 1..n (floor first) and the linear system
-    matrix (2n, 2n) [s-1] of y = (u, u') of the n free spheres of a column on a frozen one."""
+    matrix (2n, 2n) [s-1] of y = (u, u') of the n free spheres of a column on a frozen one
+    (``mass``, ``ystar``: the fixtures)."""
     m = mass()
     rs = R / 2
     w = (n - np.arange(n)) * m * G  # weight on each contact [N]
@@ -47,9 +50,9 @@ def chain(n, e):
     return delta, k, a
 
 
-def test_column_oscillation_matches_linearised_hertz_chain():
+def test_column_oscillation_matches_linearised_hertz_chain(big, mass, ystar):
     n, e, dt = 20, 0.64, 1e-6
-    delta, k, a = chain(n, e)
+    delta, k, a = chain(n, e, mass, ystar)
     w2, phi = eigh(k, mass() * np.eye(n))
     period = 2 * np.pi / np.sqrt(w2[0])  # lowest mode, ~1.25 ms
     z_rest = np.cumsum(D - delta)
@@ -57,7 +60,7 @@ def test_column_oscillation_matches_linearised_hertz_chain():
     u0 = phi[:, 0] / phi[-1, 0] * amp  # the lowest undamped mode's shape, at rest
     x = np.zeros((n + 1, 3))
     x[1:, 2] = z_rest + u0
-    sim = Simulation(make_state(x, R, kind=[FROZEN] + [FREE] * n), *BIG,
+    sim = Simulation(make_state(x, R, kind=[FROZEN] + [FREE] * n), *big,
                      material=Material(restitution=e), dt=dt)
     ids = np.arange(1, n + 1)
     y0 = np.concatenate([u0, np.zeros(n)])
@@ -76,7 +79,7 @@ def test_column_oscillation_matches_linearised_hertz_chain():
     # (mode damping ratio 0.0072); with e = 0.70 (20 % less damping) it would have lost ~14 %,
     # a difference the tolerance above rejects more than tenfold
     assert top[-1] == pytest.approx(0.833 * amp, rel=5e-3)
-    alt = (expm(chain(n, 0.70)[2] * sim.time) @ y0)[n - 1]
+    alt = (expm(chain(n, 0.70, mass, ystar)[2] * sim.time) @ y0)[n - 1]
     assert abs(alt - top[-1]) > 10 * 2e-3 * amp
     # the column stays on its axis: all forces are along z
     assert np.all(sim.x[:, :2] == 0.0)

@@ -5,22 +5,25 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from conftest import BIG, D, R, mass, ystar
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, StabilityError, lens_area, make_state
 from tpmsflow.dem.scenes import dense_pack, frozen_shell_slab, gas_in_frozen_box
-from tpmsflow.params import GRAVITY
+from tpmsflow.params import D_PARTICLE, GRAVITY
+
+D = D_PARTICLE  # [m]
+R = D / 2
 
 
-def impact(v, dt=1e-6, e=0.64):
+def impact(box, v, dt=1e-6, e=0.64):
+    """A sphere just above a frozen slab, falling onto it at v [m s-1], in ``box`` (lo, hi) [m]."""
     wall = frozen_shell_slab()
     x = np.concatenate([[[0.0, 0.0, R + 1e-9]], wall])  # just above the top-layer sphere at (0,0,-R)
     vel = np.zeros_like(x)
     vel[0, 2] = -v
     st = make_state(x, R, kind=np.r_[FREE, np.full(len(wall), FROZEN)], velocity=vel)
-    return Simulation(st, *BIG, Material(restitution=e, friction=0.5), dt=dt, gravity=(0, 0, 0))
+    return Simulation(st, *box, Material(restitution=e, friction=0.5), dt=dt, gravity=(0, 0, 0))
 
 
-def test_fast_impact_on_frozen_shell_follows_hertz():
+def test_fast_impact_on_frozen_shell_follows_hertz(big, mass, ystar):
     """1 m/s (about 3x the cell's free-fall speed) at dt = 1 us: undamped, the peak overlap is
     Hertz theory's for a free sphere on a frozen one (m* = m, 13.56 % of d); damped (e = 0.64) it
     is lower and the sphere rebounds at ~e; no tunnelling either way."""
@@ -28,7 +31,7 @@ def test_fast_impact_on_frozen_shell_follows_hertz():
     d_max = (15 * mass() * v**2 / (16 * ystar() * np.sqrt(R / 2))) ** 0.4
     assert d_max / D == pytest.approx(0.1356, abs=5e-4)
     for e in (1.0, 0.64):
-        sim = impact(v, e=e)
+        sim = impact(big, v, e=e)
         peaks, zmin = [], []
         sim.run(60, callback=lambda s: (peaks.append(s.max_overlap()), zmin.append(s.x[0, 2])),
                 every=1)
@@ -40,20 +43,20 @@ def test_fast_impact_on_frozen_shell_follows_hertz():
             assert 0.7 * d_max < max(peaks) < d_max
 
 
-def test_impact_at_5_m_s_stops_with_the_guard():
+def test_impact_at_5_m_s_stops_with_the_guard(big):
     """5 m/s would reach ~50 % of d: the guard stops the run with its message, no NaN."""
-    sim = impact(5.0)
+    sim = impact(big, 5.0)
     with pytest.raises(StabilityError, match=r"particle id 0: .* exceeds the limit") as err:
         sim.run(100)
     assert err.value.particle_id == 0
     assert np.all(np.isfinite(sim.x)) and np.all(np.isfinite(sim.v))
 
 
-def test_heavily_overlapping_initial_state_is_refused():
+def test_heavily_overlapping_initial_state_is_refused(big):
     x = [[0, 0, 0], [0.7 * D, 0, 0]]  # 30 % of d
     st = make_state(x, R)
     with pytest.raises(StabilityError, match=r"overlap / d = 0\.3 exceeds the limit 0\.15"):
-        Simulation(st, *BIG, Material(), dt=1e-6)
+        Simulation(st, *big, Material(), dt=1e-6)
 
 
 @pytest.mark.parametrize("factor, stable", [(2, True), (4, True), (8, False)])
@@ -73,7 +76,7 @@ def test_larger_time_steps(factor, stable):
             sim.run(n)
 
 
-def test_strongest_cohesion_resting_pair_keeps_equilibrium_without_creep():
+def test_strongest_cohesion_resting_pair_keeps_equilibrium_without_creep(big, mass, ystar):
     """45 kJ/m3: a sphere resting on a frozen one under gravity settles where Hertz = k_c A + m g
     and stays there: no energy creep over 1e5 steps at the nominal dt."""
     kc = 45e3
@@ -82,7 +85,7 @@ def test_strongest_cohesion_resting_pair_keeps_equilibrium_without_creep():
     d_eq = brentq(g, 1e-9 * D, 0.1 * D, xtol=1e-22, rtol=1e-15)
     x = [[0, 0, 2 * R - 1.02 * d_eq], [0, 0, 0]]
     st = make_state(x, R, kind=[FREE, FROZEN])
-    sim = Simulation(st, *BIG, Material(restitution=0.64, friction=0.5, cohesion=kc), dt=1e-6)
+    sim = Simulation(st, *big, Material(restitution=0.64, friction=0.5, cohesion=kc), dt=1e-6)
     sim.run(20000)
     ke = []
     sim.run(100000, callback=lambda s: ke.append(s.kinetic_energy()), every=5000)
@@ -92,7 +95,7 @@ def test_strongest_cohesion_resting_pair_keeps_equilibrium_without_creep():
 
 
 @pytest.mark.slow
-def test_long_run_round_off_resting_pile_stays_at_rest():
+def test_long_run_round_off_resting_pile_stays_at_rest(mass):
     """10^6 steps of a resting pile (64 spheres settled under gravity in a closed frozen box, e =
     0.64, mu = 0.5): round-off must not pump energy in. Measured (2026-12-14): after settling, the
     kinetic energy per particle stays ~1e-25 m g d and the potential energy drifts ~1e-15 m g d

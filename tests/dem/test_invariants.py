@@ -3,10 +3,13 @@
 import numpy as np
 import pytest
 
-from conftest import BIG, D, R
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, StabilityError, make_state
 from tpmsflow.dem.neighbors import brute_force_pairs
 from tpmsflow.dem.scenes import dense_pack, draining_box, gas_in_frozen_box, settling_pack
+from tpmsflow.params import D_PARTICLE
+
+D = D_PARTICLE  # [m]
+R = D / 2
 
 
 def test_energy_conserved_elastic_frictionless_gas():
@@ -24,9 +27,9 @@ def test_energy_conserved_elastic_frictionless_gas():
     assert drift < 1e-4
 
 
-def test_momentum_conserved_without_walls_and_gravity():
+def test_momentum_conserved_without_walls_and_gravity(big):
     st, _, _ = gas_in_frozen_box(8, walls=False)
-    sim = Simulation(st, *BIG, Material(restitution=0.5, friction=0.5, cohesion=35e3),
+    sim = Simulation(st, *big, Material(restitution=0.5, friction=0.5, cohesion=35e3),
                      dt=1e-6, gravity=(0, 0, 0))
     p0 = (sim.mass[:, None] * sim.v).sum(0)
     sim.run(3000)
@@ -36,10 +39,10 @@ def test_momentum_conserved_without_walls_and_gravity():
     assert np.abs(p1 - p0).max() < 1e-13 * scale
 
 
-def test_newton_third_law_bitwise():
+def test_newton_third_law_bitwise(big):
     """Contact forces cancel pairwise: sum of (F - m g) over a free-only scene is round-off."""
     st, _, _ = gas_in_frozen_box(8, walls=False, speed=0.3)
-    sim = Simulation(st, *BIG, Material(cohesion=35e3), dt=1e-6, gravity=(0, 0, -9.81))
+    sim = Simulation(st, *big, Material(cohesion=35e3), dt=1e-6, gravity=(0, 0, -9.81))
     sim.run(2000)
     c = sim.contacts()
     assert len(c["overlap"]) > 10
@@ -195,35 +198,7 @@ def test_bitwise_identical_one_and_two_threads():
         assert np.array_equal(a, b)
 
 
-def unit_steps(sim):
-    """For every free-free half-list pair (row i, partner j): unit of j minus unit of i in the
-    force kernel's units (race-free: 0 or -1 only)."""
-    unit_of = np.searchsorted(sim.units, np.arange(sim.n_free), side="right") - 1
-    rows = np.repeat(np.arange(sim.n_free), np.diff(sim.offf))
-    return unit_of[sim.nbf] - unit_of[rows]
-
-
-def assert_lists_exact(sim, ascending=True):
-    """Both CSR lists of a freshly rebuilt ``sim`` equal brute force, their entry rows match;
-    ``ascending``: every row in ascending j (the scan order of a z-major grid; in the blocked
-    order of large grids the scan meets the cell ranges out of index order)."""
-    for x2, r2, off, nb, same in ((sim.x, sim.radius, sim.offf, sim.nbf, True),
-                                  (sim.xw, sim.radw, sim.offw, sim.nbw, False)):
-        i = np.repeat(np.arange(sim.n_free), np.diff(off))
-        got = {(int(a), int(b)) for a, b in zip(i, nb)}
-        assert len(got) == nb.size
-        ref = brute_force_pairs(sim.x, sim.radius, x2, r2, sim.skin, same)
-        if same:
-            ref = {(a, b) for a, b in ref if a > b}
-        assert got == ref
-        assert np.array_equal(sim.rowf if same else sim.roww, i)
-        same_row = i[1:] == i[:-1]
-        assert same_row.any()
-        if ascending:
-            assert np.all(nb[1:][same_row] > nb[:-1][same_row])
-
-
-def test_force_units_race_free():
+def test_force_units_race_free(unit_steps):
     """The force kernel runs units of one parity in parallel: every half-list pair of a row
     in unit u must join a particle of unit u or u - 1, so that units two apart never write
     the same particle (on a dense bed, whose rows reach into the unit before)."""
@@ -271,7 +246,7 @@ def _sorted_start(sim):
     return start
 
 
-def test_force_units_balance_two_threads():
+def test_force_units_balance_two_threads(unit_steps):
     """The engine's units split the force kernel's work (particles + entries + contacts, the
     measure they are cut by: ``work_cost``) evenly among 2 threads in both phases, where whole
     z-layers cannot (a bed of ~21 layers of cells: one layer per unit leaves one thread 14 %
@@ -328,7 +303,7 @@ def test_work_cost_counts_contacts():
     assert np.array_equal(sim.uwork, np.diff(cost[sim.units]))
 
 
-def test_force_units_balance_contacts():
+def test_force_units_balance_contacts(unit_steps):
     """Where the contacts crowd into the lowest layers (a lattice landing on its floor), the
     engine's units split the work *with* the contacts evenly among 2 threads in both phases,
     where units that balance particles and entries alone leave one thread more than 10 %
@@ -368,7 +343,7 @@ def test_force_units_never_race():
 
 
 @pytest.mark.parametrize("cap", ["last build", "overflowing"])
-def test_rebuilt_lists_exact(monkeypatch, cap):
+def test_rebuilt_lists_exact(monkeypatch, cap, assert_lists_exact):
     """Lists rebuilt on a dense settling bed equal brute force, both through the one-scan
     build bounded by the last build's rows and through its fallback when a row overflows the
     bound (count, then fill); every row in scan order (ascending j: both ways of building

@@ -5,8 +5,11 @@ keeps the engine's invariants (thread count, checkpoints, the recorded contact t
 import numpy as np
 import pytest
 
-from conftest import BIG, D, R
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state
+from tpmsflow.params import D_PARTICLE
+
+D = D_PARTICLE  # [m]
+R = D / 2
 
 G = 9.81
 V_SLEEP = 0.01 * np.sqrt(G * D)  # [m s-1]
@@ -63,11 +66,11 @@ def state_of(sim):
             np.array([sim.step, sim.rebuilds, sim.n_asleep])]
 
 
-def test_off_by_default_and_arguments_checked():
+def test_off_by_default_and_arguments_checked(big):
     st = floor_scene()
-    sim = Simulation(st, *BIG)
+    sim = Simulation(st, *big)
     assert sim.sleep_steps == 0 and sim.n_asleep == 0 and sim.quiet.size == 0
-    on = Simulation(st, *BIG, dt=1e-6, sleep_speed=V_SLEEP, sleep_time=2.5e-4)
+    on = Simulation(st, *big, dt=1e-6, sleep_speed=V_SLEEP, sleep_time=2.5e-4)
     assert on.sleep_steps == 250 and on.quiet.shape == (1,)
     for kw, word in (({"sleep_speed": V_SLEEP}, "both"), ({"sleep_time": 1e-4}, "both"),
                      ({"sleep_speed": -1.0, "sleep_time": 1e-4}, "sleep_speed"),
@@ -75,7 +78,7 @@ def test_off_by_default_and_arguments_checked():
                      ({"sleep_speed": V_SLEEP, "sleep_time": 1e-7}, "sleep_time"),
                      ({"sleep_speed": V_SLEEP, "sleep_time": 10.0}, "sleep_time")):
         with pytest.raises(ValueError, match=word):
-            Simulation(st, *BIG, dt=1e-6, **kw)
+            Simulation(st, *big, dt=1e-6, **kw)
 
 
 @pytest.mark.parametrize("kc", [0.0, 35e3])
@@ -93,11 +96,11 @@ def test_a_threshold_nobody_reaches_changes_nothing(kc):
         assert np.array_equal(a, b)
 
 
-def test_a_resting_particle_falls_asleep_and_stays_put():
+def test_a_resting_particle_falls_asleep_and_stays_put(big):
     """The sphere on the floor settles into its Hertz overlap; once slower than the sleep
     speed for the window it sleeps: v = w = 0 and its position does not change any more."""
     win = 200
-    sim = Simulation(floor_scene(), *BIG, dt=1e-6, sleep_speed=V_SLEEP, sleep_time=win * 1e-6)
+    sim = Simulation(floor_scene(), *big, dt=1e-6, sleep_speed=V_SLEEP, sleep_time=win * 1e-6)
     for _ in range(40):
         sim.run(250)
         if sim.n_asleep:
@@ -108,7 +111,7 @@ def test_a_resting_particle_falls_asleep_and_stays_put():
     sim.run(2000)
     assert np.array_equal(sim.x, x) and not sim.v.any() and not sim.w.any()
     # it rests on its contacts: awake, its speed would have stayed below the threshold
-    ref = Simulation(floor_scene(), *BIG, dt=1e-6)
+    ref = Simulation(floor_scene(), *big, dt=1e-6)
     ref.run(sim.step)
     assert np.linalg.norm(ref.v[0]) < V_SLEEP
     assert np.linalg.norm(ref.x[0] - sim.x[0]) < 1e-3 * D
@@ -125,14 +128,14 @@ def test_a_particle_in_free_fall_never_sleeps():
     np.testing.assert_allclose(sim.v[0, 2], -G * sim.time, rtol=1e-9)
 
 
-def test_a_falling_particle_wakes_the_sleeper_and_momentum_passes():
+def test_a_falling_particle_wakes_the_sleeper_and_momentum_passes(big):
     """A second sphere dropped on the sleeping one wakes it; after the impact the lower one
     moves, and the pair's motion follows the engine without sleeping."""
     h = 2 * D
     t_fall = np.sqrt(2 * h / G)  # ~4.3 ms: the lower sphere sleeps long before
     kw = {"dt": 1e-6, "sleep_speed": V_SLEEP, "sleep_time": 2e-4}
-    sim = Simulation(floor_scene(drop_height=h), *BIG, **kw)
-    ref = Simulation(floor_scene(drop_height=h), *BIG, dt=1e-6)
+    sim = Simulation(floor_scene(drop_height=h), *big, **kw)
+    ref = Simulation(floor_scene(drop_height=h), *big, dt=1e-6)
     lower = lambda s: int(s.by_id([0])[0])  # noqa: E731
     sim.run(int(0.8 * t_fall / 1e-6))
     ref.run(sim.step)
