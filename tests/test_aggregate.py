@@ -1,111 +1,19 @@
 """Discharge bookkeeping, aggregation and figures, on a stand-in engine (fast, no DEM physics).
 
-The stand-in honours the engine contract of docs/interfaces.md: particles leave through the
-bottom face at a prescribed rate, so retention curves, crossing times and early stops are known.
+The stand-in (the ``fake_run`` fixture of tests/conftest.py) honours the engine contract of
+docs/interfaces.md: particles leave through the bottom face at a prescribed rate, so retention
+curves, crossing times and early stops are known.
 """
 
 from __future__ import annotations
 
-import types
-
 import numpy as np
 import pytest
-import xarray as xr
 
-from tpmsflow import aggregate, discharge, params, plotting, variables
-from tpmsflow.config import run_settings, validate
-
-D = params.D_PARTICLE
+from tpmsflow import aggregate, plotting, variables
 
 
-class FakeSimulation:
-    """Drains ``rate`` particles per step (fractional accumulation) out of the -z face until ``floor``."""
-
-    def __init__(self, state, box_lo, box_hi, material, dt, gravity, skin=None, max_overlap=0.15, n_threads=None):
-        self.state, self.dt, self.k_c = state, dt, material.cohesion
-        free = state["kind"] == 0
-        self.ids = np.nonzero(free)[0]
-        self.n_initial_free = int(free.sum())
-        self.rate = 0.2 if self.k_c == 0 else 0.1
-        self.floor = 0 if self.k_c == 0 else int(0.4 * self.n_initial_free)
-        self.step, self.particle_steps, self.rebuilds, self._acc = 0, 0, 0, 0.0
-        self.n_evacuated, self._exit_time = 0, []
-
-    time = property(lambda self: self.step * self.dt)
-    n_inside = property(lambda self: self.n_initial_free - self.n_evacuated)
-    n_free = n_inside
-
-    def run(self, n_steps, callback=None, every=0):
-        for _ in range(n_steps):
-            self.particle_steps += self.n_inside
-            self.step += 1
-            self._acc += self.rate
-            while self._acc >= 1 and self.n_inside > self.floor:
-                self._acc -= 1
-                self.n_evacuated += 1
-                self._exit_time.append(self.time)
-            if callback is not None and every and self.step % every == 0:
-                callback(self)
-
-    def kinetic_energy(self):
-        moving = self.n_inside > self.floor
-        return 1e-12 * self.n_inside if moving else 0.0
-
-    def max_overlap(self):
-        return 0.004 * D
-
-    def snapshot(self):
-        ids = self.ids[self.n_evacuated:]
-        pos = self.state["position"][ids]
-        vel = np.zeros_like(pos)
-        vel[:, 2] = -0.05 if self.n_inside > self.floor else 0.0
-        return {"id": ids, "position": pos, "velocity": vel}
-
-    def contacts(self):
-        n = self.n_inside
-        rng = np.random.default_rng(self.step)
-        return {"i_id": np.arange(n), "j_id": np.arange(n), "overlap": rng.uniform(0, 0.02 * D, n),
-                "normal_force": rng.uniform(0, 1e-7, n), "total_force": rng.uniform(0, 1e-7, n),
-                "j_frozen": np.zeros(n, bool)}
-
-    def exits_per_face(self):
-        return np.array([0, 0, 0, 0, self.n_evacuated, 0])
-
-
-FAKE_ENGINE = types.SimpleNamespace(
-    FREE=0, FROZEN=1, Simulation=FakeSimulation,
-    Material=lambda **kw: types.SimpleNamespace(**kw),
-    make_state=lambda position, radius, kind=None, density=7980.0: {"position": position, "radius": radius, "kind": kind},
-)
-
-
-def fake_cell(geometry="schwarz_p", seed=1, L_over_d=12, n=600):
-    L = L_over_d * D
-    rng = np.random.default_rng(seed)
-    pos = rng.uniform(-L / 2, L / 2, (n, 3))
-    kind = (rng.random(n) < 0.3).astype(np.int8)
-    ds = xr.Dataset(
-        {"position": (("particle", "axis"), pos), "radius": ("particle", np.full(n, D / 2)), "kind": ("particle", kind)},
-        coords={"axis": ["x", "y", "z"]},
-    )
-    ds.attrs.update(geometry=geometry, seed=seed, L=L, d=D, shell_rule="level_set", shell_thickness=4 * D, side="negative")
-    return ds
-
-
-def small_config(**run):
-    cfg = {"L_over_d": 12, "k_c": [0, 35], "run": {"time_unit": "t_star", "duration": 0.4, "sample_interval": 0.02, **run},
-           "snapshots_t_star": [0.05, 0.2, 0.35], "early_stop": {"window_t_star": 0.05}}
-    return validate(cfg)
-
-
-def fake_run(geometry="schwarz_p", k_c_kj=0.0, seed=1, cfg=None):
-    cfg = cfg or small_config()
-    settings = run_settings(cfg)
-    return discharge.run_discharge(fake_cell(geometry, seed), settings, k_c_kj * 1e3, engine=FAKE_ENGINE,
-                                   log=lambda s: None, config=cfg)
-
-
-def test_run_dataset_bookkeeping():
+def test_run_dataset_bookkeeping(fake_run):
     ds = fake_run()
     ret = ds["retention"].values
     assert ret[0] == 1.0
@@ -125,7 +33,7 @@ def test_run_dataset_bookkeeping():
     assert not variables.missing_metadata(ds)
 
 
-def test_early_stop_arrested_fills_final_state():
+def test_early_stop_arrested_fills_final_state(fake_run):
     ds = fake_run(k_c_kj=35.0)
     assert ds.attrs["stop_reason"] == "arrested"
     arrested = ds["arrested"].values.astype(bool)
@@ -136,7 +44,7 @@ def test_early_stop_arrested_fills_final_state():
     assert np.isfinite(float(ds["arrested_t_star"]))
 
 
-def test_early_stop_off_runs_to_the_end():
+def test_early_stop_off_runs_to_the_end(fake_run, small_config):
     cfg = small_config()
     cfg["early_stop"]["enabled"] = False
     ds = fake_run(k_c_kj=35.0, cfg=cfg)
@@ -153,7 +61,7 @@ def test_crossing_time_interpolates():
 
 
 @pytest.fixture(scope="module")
-def run_files(tmp_path_factory):
+def run_files(tmp_path_factory, fake_run):
     root = tmp_path_factory.mktemp("runs")
     paths = []
     for g in ("schwarz_p", "gyroid"):
@@ -191,7 +99,7 @@ def test_aggregate_kinematics(run_files):
     assert not variables.missing_metadata(ds)
 
 
-def test_aggregate_refuses_other_time_axis(run_files, tmp_path):
+def test_aggregate_refuses_other_time_axis(run_files, tmp_path, fake_run, small_config):
     other = fake_run(cfg=small_config(sample_interval=0.04))
     p = tmp_path / "other.nc"
     other.to_netcdf(p)
@@ -220,7 +128,7 @@ def _legend_texts(fig):
 
 
 @pytest.fixture(scope="module")
-def holey_files(tmp_path_factory):
+def holey_files(tmp_path_factory, fake_run):
     """A per-geometry k_c list: Schwarz-P at 0 and 35 kJ m-3, Gyroid at 0 only."""
     root = tmp_path_factory.mktemp("holey")
     paths = []

@@ -4,7 +4,6 @@ a cell every powder particle leaves ("empty") and a closed shell none can leave 
 import numpy as np
 import pytest
 
-from test_resume import settings_for
 from tpmsflow import params
 from tpmsflow.dem.scenes import lattice, synthetic_cell
 from tpmsflow.discharge import make_simulation, run_discharge
@@ -12,7 +11,7 @@ from tpmsflow.discharge import make_simulation, run_discharge
 D = 45e-6
 
 
-def test_cell_that_empties_stops_as_empty():
+def test_cell_that_empties_stops_as_empty(settings_for):
     s = settings_for()
     s.update(early_stop=True, duration=3.0 * (2 * s["L"] / 9.81) ** 0.5)
     pos = lattice(4, 1.2 * D, centre=(0, 0, -0.2 * s["L"]))  # no shell: everything falls out
@@ -44,7 +43,7 @@ def closed_shell():
     return pos, kind
 
 
-def test_closed_shell_stops_as_arrested():
+def test_closed_shell_stops_as_arrested(settings_for):
     s = settings_for()
     s.update(early_stop=True, early_stop_window_t_star=0.3,
              duration=4.0 * (2 * s["L"] / 9.81) ** 0.5)
@@ -56,7 +55,7 @@ def test_closed_shell_stops_as_arrested():
     assert np.isfinite(ds["kinetic_energy"].values).all()
 
 
-def test_sleeping_option_reaches_the_engine():
+def test_sleeping_option_reaches_the_engine(settings_for):
     """run.sleep_speed_over_sqrt_gd > 0 turns sleeping particles on in the discharge's engine
     (speed x sqrt(g d), window x t*); part of the arrested powder sleeps and the run still stops as
     arrested with everything retained."""

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from test_resume import settings_for
 from tpmsflow.dem import StabilityError
 from tpmsflow.dem.scenes import synthetic_cell
 from tpmsflow.discharge import run_discharge
@@ -37,7 +36,7 @@ def test_packing_relaxes_a_start_with_overlaps_above_30_percent():
     assert _max_overlap_over_d(pos, L) < 2e-3
 
 
-def test_discharge_refuses_a_cell_with_a_30_percent_overlap():
+def test_discharge_refuses_a_cell_with_a_30_percent_overlap(settings_for):
     s = settings_for()
     pos = [[0.0, 0.0, 0.0], [0.7 * D, 0.0, 0.0], [0.0, 0.0, 3 * D]]
     cell = synthetic_cell(pos, [0, 0, 1], s["L"])

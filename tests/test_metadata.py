@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from test_aggregate import fake_run
 from tpmsflow import aggregate, variables
 
 GLOBAL_ATTRS = ("Conventions", "title", "source", "history", "references")
@@ -38,7 +37,7 @@ def assert_complete(ds: xr.Dataset):
 
 
 @pytest.fixture(scope="module")
-def products(tmp_path_factory):
+def products(tmp_path_factory, fake_run):
     root = tmp_path_factory.mktemp("products")
     paths = []
     for g in ("schwarz_p", "gyroid"):

@@ -13,32 +13,16 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from tpmsflow import config as tconfig
 from tpmsflow import tpms
 from tpmsflow.discharge import run_discharge
 from tpmsflow.packing import make_packing
-
-ROOT = Path(__file__).resolve().parents[1]
 
 #: data variables that legitimately differ between an interrupted and an uninterrupted run
 WALL_CLOCK = ["wall_time", "particle_steps_per_s", "elapsed_wall_time"]
 
 
-def settings_for(cfg_overrides=None):
-    cfg = tconfig.load(ROOT / ".test" / "config.yaml")
-    cfg["L_over_d"] = 12
-    cfg["run"]["duration"] = 1.2
-    cfg["run"]["sample_interval"] = 0.1
-    cfg["early_stop"]["enabled"] = False
-    cfg["snapshots_t_star"] = [0.3, 0.9]
-    s = tconfig.run_settings(cfg)
-    s["threads"] = 1
-    s["progress_interval"] = 1e9
-    return s
-
-
 @pytest.fixture(scope="module")
-def cell_file(tmp_path_factory):
+def cell_file(tmp_path_factory, settings_for):
     s = settings_for()
     pack = make_packing(s["L"], d=s["d"], seed=3)
     cell = tpms.carve(pack, "schwarz_p", rule="level_set")
@@ -59,10 +43,10 @@ def load(path):
         return ds.load()
 
 
-def run_child(cell_file, out, ckpt, interval):
-    """The k_c = 35 kJ m-3 run of :func:`settings_for` in a child process (to be killed). The
-    settings reach it as a pickle beside ``out``, so the child imports the package only, not
-    this test module."""
+def run_child(settings_for, cell_file, out, ckpt, interval):
+    """The k_c = 35 kJ m-3 run of the ``settings_for`` fixture's settings in a child process (to
+    be killed). The settings reach it as a pickle beside ``out``, so the child imports the
+    package only, not this test module."""
     settings = Path(out).with_suffix(".settings.pkl")
     settings.write_bytes(pickle.dumps(settings_for()))
     code = (
@@ -78,12 +62,12 @@ def run_child(cell_file, out, ckpt, interval):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL], ids=["SIGTERM", "SIGINT", "SIGKILL"])
-def test_killed_run_resumes_identically(cell_file, tmp_path, sig):
+def test_killed_run_resumes_identically(cell_file, tmp_path, sig, settings_for):
     cell = load(cell_file)
     ref = run_discharge(cell, settings_for(), 35e3, log=lambda m: None)
 
     ckpt, out = tmp_path / "run.ckpt.npz", tmp_path / "run.nc"
-    proc = run_child(cell_file, out, ckpt, interval=0.0)  # checkpoint at every callback
+    proc = run_child(settings_for, cell_file, out, ckpt, interval=0.0)  # checkpoint at every callback
     deadline = time.time() + 240
     while not ckpt.exists() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
@@ -108,14 +92,14 @@ def test_killed_run_resumes_identically(cell_file, tmp_path, sig):
     xr.testing.assert_identical(strip(ds), strip(ref))
 
 
-def test_foreign_and_corrupted_checkpoints_start_over(cell_file, tmp_path):
+def test_foreign_and_corrupted_checkpoints_start_over(cell_file, tmp_path, settings_for):
     cell = load(cell_file)
     s = settings_for()
     s["duration"] = 0.2 * s["duration"]
     ckpt = tmp_path / "c.npz"
     # a checkpoint of k_c = 0 is refused by the k_c = 35 kJ m-3 run
     logs = []
-    proc = run_child(cell_file, tmp_path / "x.nc", ckpt, 0.0)
+    proc = run_child(settings_for, cell_file, tmp_path / "x.nc", ckpt, 0.0)
     while not ckpt.exists() and proc.poll() is None:
         time.sleep(0.05)
     proc.kill()
@@ -136,7 +120,7 @@ def test_foreign_and_corrupted_checkpoints_start_over(cell_file, tmp_path):
     assert any(f"kept as {kept}" in m for m in logs)
 
 
-def test_particle_dumps(cell_file, tmp_path):
+def test_particle_dumps(cell_file, tmp_path, settings_for):
     """Optional dumps: shell once, powder every N samples, in .vtu and extended .xyz, with id,
     kind, radius, velocity and force magnitude; counts match the run's inside + flagged."""
     import xml.etree.ElementTree as ET
@@ -163,12 +147,12 @@ def test_particle_dumps(cell_file, tmp_path):
     assert int(piece.get("NumberOfPoints")) >= int(ds["n_inside"][-1])
 
 
-def test_checkpoint_of_another_code_revision_resumes_with_a_note(cell_file, tmp_path):
+def test_checkpoint_of_another_code_revision_resumes_with_a_note(cell_file, tmp_path, settings_for):
     """Same layout, cell, settings and k_c, written by another code revision: resumed (the
     layout is the contract), the log says so and the run file records the revision."""
     cell = load(cell_file)
     ckpt = tmp_path / "c.npz"
-    proc = run_child(cell_file, tmp_path / "x.nc", ckpt, 0.0)
+    proc = run_child(settings_for, cell_file, tmp_path / "x.nc", ckpt, 0.0)
     while not ckpt.exists() and proc.poll() is None:
         time.sleep(0.05)
     time.sleep(0.3)

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from test_resume import settings_for
 from tpmsflow import config as tconfig
 from tpmsflow import params
 from tpmsflow import speed_vs_error as sve
@@ -89,7 +88,7 @@ def _partly_trapped_cell(L):
     return synthetic_cell(pos, kind, L)
 
 
-def test_replayed_early_stop_is_the_real_early_stopped_run():
+def test_replayed_early_stop_is_the_real_early_stopped_run(settings_for):
     s = settings_for()
     s.update(early_stop=True, duration=4.0 * params.time_scale(s["L"]))
     cell = _partly_trapped_cell(s["L"])
