@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from test_early_stop import D, lattice, synthetic_cell
-from test_resume import settings_for
 from tpmsflow import config as tconfig
 from tpmsflow import params
 from tpmsflow import speed_vs_error as sve
+from tpmsflow.dem.scenes import lattice, synthetic_cell
 from tpmsflow.discharge import run_discharge
 
 ROOT = Path(__file__).resolve().parents[1]
+D = params.D_PARTICLE  # [m]
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +88,7 @@ def _partly_trapped_cell(L):
     return synthetic_cell(pos, kind, L)
 
 
-def test_replayed_early_stop_is_the_real_early_stopped_run():
+def test_replayed_early_stop_is_the_real_early_stopped_run(settings_for):
     s = settings_for()
     s.update(early_stop=True, duration=4.0 * params.time_scale(s["L"]))
     cell = _partly_trapped_cell(s["L"])
