@@ -8,12 +8,12 @@ dependencies:
   - numpy >=1.26,<2.5
   - numba >=0.59,<0.69
   - llvmlite >=0.42,<0.51
-  - scipy >=1.11
+  - scipy >=1.11,<1.18
   - xarray >=2023.12,<2027
-  - netcdf4 >=1.6.5
-  - matplotlib-base >=3.8
-  - pyyaml >=6.0
-  - jsonschema >=4.20
+  - netcdf4 >=1.6.5,<1.8
+  - matplotlib-base >=3.8,<3.12
+  - pyyaml >=6.0,<7
+  - jsonschema >=4.20,<5
   - pip
   - pip:
       - -e ../..
