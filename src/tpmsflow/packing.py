@@ -446,7 +446,7 @@ def _n_cells(Lb, rc):
 #: an ETA beyond this [s] (four weeks) is reported as unknown: the overlap has stopped decaying
 _ETA_MAX = 28 * 86400.0
 #: relative decrease of the largest overlap that counts as progress for the jamming check [1]
-STALL_PROGRESS = 0.01  # the message says 1 %
+STALL_PROGRESS = 0.01
 
 
 def _eta(hist, it, max_ov, tol, now):
@@ -530,9 +530,9 @@ def _relax(x, Lb, *, overlap_tol, max_iter, stall_iter, skin, dt0, dt_max, progr
                 best_ov, best_it = max_ov, it
             elif it - best_it >= stall_iter:
                 raise RuntimeError(
-                    f"packing relaxation jammed: the largest overlap has not fallen 1 % below its best, "
-                    f"{best_ov:.3e} d (iteration {best_it}), in stall_iter = {stall_iter} iterations "
-                    f"(now {max_ov:.3e} d); overlap_tol = {overlap_tol:.3e} d is not reachable at this "
+                    f"packing relaxation jammed: the largest overlap has not fallen "
+                    f"{100 * STALL_PROGRESS:g} % below its best, {best_ov:.3e} d (iteration {best_it}), "
+                    f"in stall_iter = {stall_iter} iterations (now {max_ov:.3e} d); overlap_tol = {overlap_tol:.3e} d is not reachable at this "
                     f"solid fraction and seed")
             P = float(np.sum(blk[:, 2]))
             ff = float(np.sum(blk[:, 3]))
