@@ -149,23 +149,16 @@ def get_cell(wildcards):
     )[0]
 
 
-def committed_runs():
-    """Run files of a data release (rebuild_intermediates false) present now: no job makes them."""
-    if config["rebuild_intermediates"]:
-        return []
-    return sorted(p.name for p in Path(RESULTS, "runs").glob("*.nc"))
-
-
 def discharge_geometry_regex():
     """The discharge rule's geometry wildcard. With rebuild_intermediates false, a run file that
     exists (a committed run) is not an output of the rule: a negative lookahead over the rest of
-    the file name excludes it, so Snakemake reads it as a source file. No change of a script,
-    a parameter, an input or an mtime can then re-run it (were it an output, the rerun triggers
-    would re-run it: its recorded input set, the cell, differs from a release's, which has no
-    cell). To run it again, delete the file. Evaluated when the rule is parsed, after damaged
+    the file name excludes it, so Snakemake reads it as a source file: no rerun trigger (a changed
+    script or parameter, a newer cell, --forcerun) reaches it. To run it again, delete the file. Evaluated when the rule is parsed, after damaged
     files were set aside (a damaged run file is then missing, and re-made)."""
     alternatives = "|".join(ALL_GEOMETRIES)
-    names = committed_runs()
+    if config["rebuild_intermediates"]:
+        return alternatives
+    names = sorted(p.name for p in Path(RESULTS, "runs").glob("*.nc"))
     if not names:
         return alternatives
     excluded = "|".join(re.escape(n) for n in names)
