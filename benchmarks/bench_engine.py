@@ -31,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import (add_settle_arguments, check_settle_arguments,  # noqa: E402
                     random_pack_in_box, settled_bed)
 
+from tpmsflow import params  # noqa: E402
 from tpmsflow.dem import Material, Simulation  # noqa: E402
 from tpmsflow.dem.scenes import settling_pack  # noqa: E402
 
@@ -99,7 +100,7 @@ def main(argv=None):
             rates = [r["rates"][t] for t in args.threads]
             sp = rates[-1] / rates[0] if len(rates) > 1 else 1.0
             cpu = [r["cpu_rates"][t] for t in args.threads]
-            print(f"| {r['n']} | {kc / 1e3:g} | " + " | ".join(f"{x:.3e}" for x in rates)
+            print(f"| {r['n']} | {params.kc_to_kj(kc):g} | " + " | ".join(f"{x:.3e}" for x in rates)
                   + f" | {sp:.2f} | " + " | ".join(f"{x:.3e}" for x in cpu)
                   + f" | {r['contacts']:.2f} | {r['rebuilds']:.1f} | {r['rss_mb']:.0f} "
                   f"| {r['rss_before_mb']:.0f} | {r['bytes_per_particle']:.0f} |",

@@ -424,7 +424,7 @@ def check(args, workdir):
                 ref = (r["ke_trans"] + r["ke_rot"], z)
             rel = f"{(r['ke_trans'] + r['ke_rot']) / ref[0] - 1:+.2%}, {z / ref[1] - 1:+.2%}" \
                 if ref[1] > 0 else f"{(r['ke_trans'] + r['ke_rot']) / ref[0] - 1:+.2%}, -"
-            print(f"| {nfree} | {scene_name} | {kc / 1e3:g} | {code} | {steps} | {r['ke_trans']:.4e} "
+            print(f"| {nfree} | {scene_name} | {params.kc_to_kj(kc):g} | {code} | {steps} | {r['ke_trans']:.4e} "
                   f"| {r['ke_rot']:.4e} | {z:.4f} | {rel} | {r['loop_s']:.2f} |", flush=True)
 
 
@@ -442,7 +442,7 @@ def bench(args, workdir):
         setup_cpu = {(c, k): (0.0 if c == "ours" else statistics.median(
             run_peer(c, k, scene, kc, 0, workdir)["cpu_s"] for _ in range(2)))
             for c in codes for k in args.cores}
-        print(f"# case N = {nfree} {scene_name} k_c = {kc / 1e3:g} kJ/m3, {steps} steps, "
+        print(f"# case N = {nfree} {scene_name} k_c = {params.kc_to_kj(kc):g} kJ/m3, {steps} steps, "
               f"{machine_line()}", flush=True)
         for rep in range(args.repeats):
             # alternate: rotate the code order each repeat, cores alternate inside
@@ -481,7 +481,7 @@ def summarize(results, cores):
             sc = vals[-1] / vals[0] if len(vals) > 1 else np.nan
             ratio = ("" if c == "ours" else ", ".join(
                 f"{med.get(f'ours@{k}', np.nan) / med[f'{c}@{k}']:.2f}x @{k}" for k in cores))
-            print(f"| {r['n']} | {r['scene']} | {r['kc'] / 1e3:g} | {c} | "
+            print(f"| {r['n']} | {r['scene']} | {params.kc_to_kj(r['kc']):g} | {c} | "
                   + " | ".join(f"{v:.3e}" for v in vals) + f" | {sc:.2f} | {ratio} |")
     print("\nPer CPU-second (CPU time of all ranks/threads, peers' setup subtracted; robust to a "
           "loaded machine, not a wall-clock rate):")
@@ -495,7 +495,7 @@ def summarize(results, cores):
             vals = [med.get(f"{c}@{k}", np.nan) for k in cores]
             ratio = ("" if c == "ours" else ", ".join(
                 f"{med.get(f'ours@{k}', np.nan) / med[f'{c}@{k}']:.2f}x @{k}" for k in cores))
-            print(f"| {r['n']} | {r['scene']} | {r['kc'] / 1e3:g} | {c} | "
+            print(f"| {r['n']} | {r['scene']} | {params.kc_to_kj(r['kc']):g} | {c} | "
                   + " | ".join(f"{v:.3e}" for v in vals) + f" | {ratio} |")
     # goals
     print("\nGoals (issue 5), wall-clock medians:")
@@ -506,10 +506,10 @@ def summarize(results, cores):
                      if c != "ours" and key.endswith(f"@{k}")}
             if peers and f"ours@{k}" in med:
                 best = max(peers, key=peers.get)
-                print(f"  N={r['n']} {r['scene']} k_c={r['kc'] / 1e3:g}: ours / fastest peer ({best}) "
+                print(f"  N={r['n']} {r['scene']} k_c={params.kc_to_kj(r['kc']):g}: ours / fastest peer ({best}) "
                       f"at {k} core(s) = {med[f'ours@{k}'] / peers[best]:.2f} (goal >= 1.5 for dense 50k)")
         if "ours@1" in med and "ours@2" in med:
-            print(f"  N={r['n']} {r['scene']} k_c={r['kc'] / 1e3:g}: our thread scaling 1->2 = "
+            print(f"  N={r['n']} {r['scene']} k_c={params.kc_to_kj(r['kc']):g}: our thread scaling 1->2 = "
                   f"{med['ours@2'] / med['ours@1']:.2f} (goal >= 1.8)")
     by = {}
     for r in results:
@@ -521,7 +521,7 @@ def summarize(results, cores):
                 if all(f"ours@{k}" in r["median"] for r in rs):
                     base = rs[0]["median"][f"ours@{k}"]
                     s = ", ".join(f"N={r['n']}: {base / r['median'][f'ours@{k}']:.2f}" for r in rs)
-                    print(f"  cost per particle-step relative to N={rs[0]['n']} ({scene}, k_c={kc / 1e3:g}, "
+                    print(f"  cost per particle-step relative to N={rs[0]['n']} ({scene}, k_c={params.kc_to_kj(kc):g}, "
                           f"{k} core(s)): {s} (goal within 0.8-1.2)")
     print(flush=True)
 

@@ -37,12 +37,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import re
 import resource
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -269,7 +267,7 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", default="/tmp/tpmsflow_liggghts")
     ap.add_argument("--run", action="store_true", help="run LIGGGHTS and ours side by side")
-    ap.add_argument("--kc", type=float, nargs="+", default=[k / 1e3 for k in KC_CASES],
+    ap.add_argument("--kc", type=float, nargs="+", default=[params.kc_to_kj(k) for k in KC_CASES],
                     help="[kJ m-3]")
     ap.add_argument("--t-end", type=float, default=8.25, help="t* = t / sqrt(2L/g)")
     ap.add_argument("--sample", type=float, default=0.165, help="sampling interval, t*")
@@ -291,7 +289,7 @@ def main(argv=None):
     decks = {}
     for kc in args.kc:
         decks[kc] = out / f"in.discharge_{cell_path.stem}_kc{kc:g}"
-        decks[kc].write_text(deck(kc * 1e3, info["a"], every))
+        decks[kc].write_text(deck(params.kc_to_si(kc), info["a"], every))
     print(f"# cell {cell_path}: L = {L / params.D_PARTICLE:g} d, {info['n_powder']} powder, "
           f"{info['n_shell']} shell; data {data}; decks {', '.join(map(str, decks.values()))}")
     print(f"# {steps} steps (t* end = {steps * params.DT / T:.3f}), sample every {every} steps; "
@@ -309,7 +307,7 @@ def main(argv=None):
                 res[code] = run_liggghts(data, decks[kc], steps, every, args.cores, info["n_powder"],
                                          out / f"log.{cell_path.stem}_kc{kc:g}")
             else:
-                res[code] = run_ours(cell, kc * 1e3, steps, every, args.cores,
+                res[code] = run_ours(cell, params.kc_to_si(kc), steps, every, args.cores,
                                      early_stop=not args.no_early_stop)
             print(f"# k_c = {kc:g} kJ/m3 {code}: wall {res[code]['wall_s']:.1f} s, CPU "
                   f"{res[code]['cpu_s']:.1f} s  load "

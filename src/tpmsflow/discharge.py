@@ -30,7 +30,7 @@ import xarray as xr
 from . import __version__, io, params, tpms, variables
 
 #: cube faces in the engine's order (``Simulation.exits_per_face``)
-FACES = ("-x", "+x", "-y", "+y", "-z", "+z")
+FACES = params.FACES
 
 
 def _fmt_hms(seconds: float) -> str:

@@ -498,7 +498,7 @@ def _relax(x, Lb, *, overlap_tol, max_iter, stall_iter, skin, dt0, dt_max, progr
         numba.set_num_threads(int(n_threads))
     try:
         def rebuild():
-            nonlocal x, v, F, nbr, xref, rebuilds
+            nonlocal x, v, nbr, xref, rebuilds
             _wrap(x, Lb)
             order, start = _cell_sort(x, Lb, nc)
             x = np.ascontiguousarray(x[order])

@@ -36,6 +36,9 @@ KC_PER_KJ = 1e3
 KC_STUDY = tuple(k * KC_PER_KJ for k in (0, 10, 20, 25, 30, 35, 37, 38, 39, 40, 45))
 #: the paper's cube edge in particle diameters [1]
 L_OVER_D_PAPER = 100
+#: the cube's six faces, through which powder leaves the cell, in the order of the engine's
+#: exit-face codes and of the run files' ``face`` coordinate
+FACES = ("-x", "+x", "-y", "+y", "-z", "+z")
 #: frozen shell thickness in particle diameters [1]
 SHELL_OVER_D = 4
 #: simulated time of the paper's runs [s]

@@ -128,22 +128,3 @@ def test_blocked_order_resumes_bitwise(blocked, tmp_path):
     sim.run(300)
     for k in ("pid", "x", "v", "w", "histf", "histw"):
         assert np.array_equal(getattr(ref, k), getattr(sim, k)), k
-
-
-def test_checkpoint_without_cell_order_loads_z_major(tmp_path, monkeypatch):
-    """A checkpoint written before the blocked order (no ``grid_rows``) was binned z-major,
-    whatever the grid's size: it loads so (even where this engine would block that grid), and
-    resumes bitwise."""
-    ref = _bed(steps=600)
-    sim = _bed(steps=300)
-    path = sim.save(tmp_path / "ckpt.npz")
-    with np.load(path) as z:
-        data = {k: z[k] for k in z.files if not k.startswith("grid_")}
-    np.savez(tmp_path / "old.npz", **data)
-    _block_small_grids(monkeypatch)  # this engine would block the grid
-    sim, _ = Simulation.load(tmp_path / "old.npz", material=Material(cohesion=35e3))
-    nx, ny, nz = sim.grid.nc
-    assert np.array_equal(sim.grid.rows, np.arange(nz * ny) * nx)
-    sim.run(300)
-    for k in ("pid", "x", "v", "w", "histf", "histw"):
-        assert np.array_equal(getattr(ref, k), getattr(sim, k)), k

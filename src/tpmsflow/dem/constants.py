@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from ..params import FACES  # noqa: F401  (re-exported: the exit-face codes index it)
+
 #: floating dtype of every state array (no float32 anywhere in the integrator)
 FLOAT = np.float64
 #: dtype of particle ids and CSR offsets
@@ -14,8 +16,6 @@ FREE = 0
 FROZEN = 1
 KIND_NAMES = {FREE: "free", FROZEN: "frozen"}
 
-#: exit faces, in the order of ``exit_face`` codes
-FACES = ("-x", "+x", "-y", "+y", "-z", "+z")
 NO_EXIT = -1
 
 #: number of fixed chunks for the drift kernel's max reductions; fixed (not the thread count)

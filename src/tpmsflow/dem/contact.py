@@ -21,7 +21,7 @@ from ._sources import cache_ok
 #: the digest of the sibling sources this module's kernel compiles in (listed in
 #: ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`
 #: (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES_DIGEST = "d4dc35fa26e744ec"
+SOURCES_DIGEST = "2c15d79f3096edaa"
 CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 #: layout of a pair-coefficient row (see :func:`pair_coefficients`)

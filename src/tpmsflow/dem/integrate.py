@@ -31,7 +31,7 @@ from .prefetch import prefetch, prefetch_w
 #: they inline or call; listed in ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`.
 #: Numba's on-disk cache is keyed on this file alone, so this line is what tells it that one of
 #: those changed (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES_DIGEST = "bdbb970174e59fc2"
+SOURCES_DIGEST = "33ce2f6f2a1a7368"
 CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 

@@ -32,7 +32,7 @@ from .constants import FLOAT, INDEX, NBR
 #: they inline or call; listed in ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`.
 #: Numba's on-disk cache is keyed on this file alone, so this line is what tells it that one of
 #: those changed (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES_DIGEST = "d4dc35fa26e744ec"
+SOURCES_DIGEST = "2c15d79f3096edaa"
 CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 
@@ -670,24 +670,6 @@ def remap_history(order, new_off, new_nb, old_off, old_nb, old_hist, half, new_h
                     new_hist[k, 1] = sign * old_hist[kk, 1]
                     new_hist[k, 2] = sign * old_hist[kk, 2]
                     break
-
-
-def transposed_half_list(off, nb, hist, *per_entry):
-    """The half list ``off``, ``nb`` with every pair listed under its other particle: entry
-    (i, j) becomes (j, i), each new row's partners ascending. Returns (off, nb, hist, *arrays):
-    the springs ``hist`` (k, 3) negated (seen from the other particle), each array of
-    ``per_entry`` (one row per entry: contact records, flags) carried along. Force units that
-    were race-free for the list stay race-free for its transpose (the pairs joining two units
-    are the same pairs). For checkpoints written while pairs were listed under the earlier
-    particle (:meth:`~tpmsflow.dem.run.Simulation.load`)."""
-    n = off.shape[0] - 1
-    rows = np.repeat(np.arange(n, dtype=INDEX), np.diff(off))
-    new_rows = nb.astype(INDEX)
-    order = np.lexsort((rows, new_rows))
-    new_off = np.zeros(n + 1, off.dtype)
-    np.cumsum(np.bincount(new_rows, minlength=n), out=new_off[1:])
-    return (new_off, np.ascontiguousarray(rows[order], nb.dtype), -hist[order],
-            *(a[order] for a in per_entry))
 
 
 def brute_force_pairs(x, rad, xs, rads, skin, same):

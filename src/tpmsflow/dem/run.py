@@ -13,9 +13,8 @@ from .constants import (FACES, FLOAT, FREE, FROZEN, INDEX, N_CHUNKS, N_UNITS, NB
 from .contact import P_YSTAR, Material, pair_coefficients
 from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
                         initial_integrate, kick_factors, scratch, sleep_pass)
-from .neighbors import (Grid, build_list, cell_of, cell_rows, counting_sort, entry_cost,
-                        entry_rows, force_units, layer_units, near_cells, permuted,
-                        remap_history, touch_flags, transposed_half_list, unit_work,
+from .neighbors import (Grid, build_list, cell_of, counting_sort, entry_rows, force_units,
+                        layer_units, near_cells, permuted, remap_history, touch_flags, unit_work,
                         work_cost)
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
 from .state import State
@@ -37,17 +36,17 @@ class StabilityError(RuntimeError):
 
 
 #: version of the checkpoint layout; bump whenever the arrays saved by ``Simulation.save`` change
-#: (2: free-free half list + force units; 3: the half list's pairs under the later particle,
-#: see ``neighbors.scan_neighbors``; layout 2 is read and turned around)
+#: (3: the free-free half list's pairs under the later particle, ``neighbors.scan_neighbors``,
+#: the blocked cell order and the sleep counters). Only this layout is read.
 CHECKPOINT_LAYOUT = 3
 _CKPT_ARRAYS = ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face", "f", "t",
                 "ovl", "x0", "offf", "nbf", "histf", "offw", "nbw", "histw", "units", "_recf",
                 "_recw",
                 "xw", "radw", "pidw", "_startw", "lo", "hi", "g", "pff", "pfw")
 _CKPT_SCALARS = ("step", "rebuilds", "particle_steps", "n_initial_free", "dt", "skin",
-                 "max_overlap_limit", "remove_outside")
-#: saved since sleeping particles; absent from older checkpoints (which then load with it off)
-_CKPT_OPTIONAL = ("quiet", "sleep_speed", "sleep_steps")
+                 "max_overlap_limit")
+#: the sleep setting and counters (empty counters when sleeping is off)
+_CKPT_SLEEP = ("quiet", "sleep_speed", "sleep_steps")
 
 
 def _row_cap(off):
@@ -128,11 +127,6 @@ class Simulation:
     max_overlap : stability-guard limit on delta / (r_i + r_j) [1] (default
         ``params.MAX_OVERLAP_OVER_D``)
     n_threads : Numba threads (default: Numba's default)
-    remove_outside : remove evacuated particles at rebuilds (switch off only to measure it)
-    integrate_frozen, frozen_pairs : measurement switches, off by default: integrate the frozen
-        particles every step (with zero force, so they stay put) and evaluate frozen-frozen
-        contacts every step (result discarded), i.e. pay what a generic engine pays for a wall
-        made of particles; used by ``benchmarks/bench_scene.py`` to measure what skipping saves.
     sleep_speed, sleep_time : sleeping particles, off by default (both None). A free particle
         slower than ``sleep_speed`` [m s-1] (|v| and |w| r) for ``sleep_time`` [s] in a row
         falls asleep: v = w = 0, not integrated, and its contacts with other sleeping or frozen
@@ -140,17 +134,16 @@ class Simulation:
         faster than ``sleep_speed``. The net force must also be at most half the particle's
         weight (``integrate.SLEEP_NET_FORCE``), so a particle in free fall never sleeps (and,
         without gravity, only one with no force on it at all). An approximation (a sleeping
-        particle is a wall to an awake slow one): what it costs in accuracy is measured in
-        ``benchmarks/README.md`` ("Sleeping particles") before anyone turns it on.
+        particle is a wall to an awake slow one): what it costs in accuracy is measured by the
+        speed-vs-error study (``results/speed_vs_error.md``; docs/performance.md, "Settled
+        questions").
     """
 
     def __init__(self, state: State, box_lo, box_hi, material: Material | None = None,
                  wall_material: Material | None = None, dt: float = params.DT,
                  gravity=(0.0, 0.0, -params.GRAVITY), skin: float | None = None,
                  max_overlap: float = params.MAX_OVERLAP_OVER_D, n_threads: int | None = None,
-                 remove_outside: bool = True, integrate_frozen: bool = False,
-                 frozen_pairs: bool = False, sleep_speed: float | None = None,
-                 sleep_time: float | None = None):
+                 sleep_speed: float | None = None, sleep_time: float | None = None):
         material = material or Material()
         wall_material = wall_material or material
         if not (np.isfinite(dt) and 0 < dt <= 1e-3):
@@ -173,7 +166,6 @@ class Simulation:
         self.pff = pair_coefficients(material, material)
         self.pfw = pair_coefficients(material, wall_material)
         self.n_threads = n_threads
-        self.remove_outside = remove_outside
         self._set_threads()
 
         free = state.kind == FREE
@@ -230,9 +222,6 @@ class Simulation:
         self._forces(record=True)
         _warn_slow_threading_layer()  # after the first parallel kernel has picked the layer
         self._guard()  # refuses an initial state with overlaps above the limit
-        self.integrate_frozen, self.frozen_pairs = bool(integrate_frozen), bool(frozen_pairs)
-        if self.integrate_frozen or self.frozen_pairs:
-            self._setup_ablation()
 
     # ------------------------------------------------------------------ internals
     def _set_threads(self):
@@ -289,7 +278,7 @@ class Simulation:
         # time loop does not track them, see compute_forces)
         self._guard(overlap=False)
         n = self.n_free
-        keep = (self.exit_step == NO_EXIT) if self.remove_outside else np.ones(n, np.bool_)
+        keep = self.exit_step == NO_EXIT
         if not keep.all():
             gone = ~keep
             self._gone_pid.append(self.pid[gone].copy())
@@ -331,16 +320,6 @@ class Simulation:
         if getattr(self, "_nearw", None) is None:
             self._nearw = near_cells(self._startw, self.grid.rows, self.grid.nc)
         return self._nearw
-
-    def _turn_half_list(self):
-        """Each free-free pair listed under its other particle (springs negated, the contact
-        records carried along; :func:`~tpmsflow.dem.neighbors.transposed_half_list`); the
-        entry rows and contact flags are left to the caller."""
-        rec = (self._recf,) if self._recf.shape[0] == self.nbf.size else ()
-        out = transposed_half_list(self.offf, self.nbf, self.histf, *rec)
-        self.offf, self.nbf, self.histf = out[:3]
-        if rec:
-            self._recf = out[3]
 
     def _sync_touch(self):
         """The force kernel's contact flags of the list entries, from the springs (see
@@ -394,9 +373,7 @@ class Simulation:
         """Complete a step stopped after its drift: rebuild (or raise), forces, half kick.
 
         Overlaps are tracked where the guard reads them, after a rebuild and at the recorded
-        last step of a run block, as in the compiled time loop (``advance``); the step-by-step
-        path of the measurement switches tracked them every step, which cost the L = 40 d
-        cell ~15 ns per particle-step more than the switched-off measure itself."""
+        last step of a run block, as in the compiled time loop (``advance``)."""
         if status == STATUS_STEP_GUARD:
             self._step_guard()
         if status == STATUS_REBUILD:
@@ -405,41 +382,6 @@ class Simulation:
         if status == STATUS_REBUILD:
             self._guard(finite=False)  # the fresh overlaps; positions were checked by _rebuild
         final_integrate(self.n_free, self.v, self.w, self.f, self.t, self._hm, self._hr)
-
-    def _setup_ablation(self):
-        nw = self.xw.shape[0]
-        self._aw = {
-            "x": self.xw.copy(), "v": np.zeros((nw, 3)), "w": np.zeros((nw, 3)),
-            "f": np.zeros((nw, 3)), "t": np.zeros((nw, 3)), "ovl": np.zeros(nw),
-            "mass": np.full(nw, float(self.mass[0]) if self.n_free else 1.0),
-            "exit_step": np.full(nw, NO_EXIT, INDEX), "exit_face": np.full(nw, -1, np.int8),
-            "off0": np.zeros(nw + 1, INDEX), "nb0": np.zeros(0, NBR), "rows0": np.zeros(0, NBR),
-            "h0": np.zeros((0, 3)), "touch0": np.zeros(0, np.uint8),
-        }
-        self._aw["hm"], self._aw["hr"] = kick_factors(self._aw["mass"], self.radw, self.dt)
-        if self.frozen_pairs:
-            off, nb = build_list(self.xw, self.radw, self.xw, self.radw, self._startw, self.grid,
-                                 self.skin, True)
-            self._aw.update(off=off, nb=nb, rows=entry_rows(off), h=np.zeros((nb.size, 3)),
-                            touch=np.zeros(nb.size, np.uint8),
-                            uwork=unit_work(self._unitsw, entry_cost(off, self._aw["off0"])))
-
-    def _ablation_step(self):
-        """The work skipped by default (see ``integrate_frozen``, ``frozen_pairs``)."""
-        a, nw = self._aw, self.xw.shape[0]
-        if self.frozen_pairs:
-            compute_forces(nw, a["x"], a["v"], a["w"], self.radw, a["mass"], a["f"], a["t"],
-                           a["ovl"], self.xw, self.radw, a["off"], a["nb"], a["rows"], a["h"],
-                           a["touch"], a["off0"], a["nb0"], a["rows0"], a["h0"], a["touch0"],
-                           self._unitsw, a["uwork"], self.pff, self.pff, 0.0, 0.0, 0.0, self.dt,
-                           False, False, _EMPTY_REC, _EMPTY_REC, self._scr, self._sci, None, 0, 0.0)
-            a["f"][:] = 0.0  # frozen: forces discarded
-            a["t"][:] = 0.0
-        if self.integrate_frozen:
-            initial_integrate(nw, a["x"], a["v"], a["w"], a["f"], a["t"], a["hm"], a["hr"],
-                              a["mass"], self.xw, self.dt, self.step, self.lo, self.hi,
-                              a["exit_step"], a["exit_face"], self._chunk_max)
-            final_integrate(nw, a["v"], a["w"], a["f"], a["t"], a["hm"], a["hr"])
 
     def _one_step(self, record):
         self.step += 1
@@ -458,22 +400,10 @@ class Simulation:
         self._finish_step(status, record)
         self.particle_steps += n
 
-    def _advance_stepped(self, nsteps):
-        """nsteps whole steps one at a time from Python (the measurement switches' path; also
-        timed alone by ``benchmarks/bench_scene.py`` as their baseline)."""
-        ablate = self.integrate_frozen or self.frozen_pairs
-        for k in range(nsteps):
-            self._one_step(record=(k == nsteps - 1))
-            if ablate:
-                self._ablation_step()
-
     def _advance(self, nsteps):
         """nsteps whole steps; the last one records the contact table."""
         guard2 = (0.5 * self.skin) ** 2
         done = 0
-        if self.integrate_frozen or self.frozen_pairs:  # measurement path: step by step
-            self._advance_stepped(nsteps)
-            return
         while done < nsteps - 1:
             n = self.n_free
             s, status = advance(nsteps - 1 - done, self.step, n, self.x, self.v, self.w, self.f,
@@ -594,7 +524,7 @@ class Simulation:
         # the cell order the frozen particles (_startw) and the units were binned in
         data["grid_rows"], data["grid_slabs"] = self.grid.rows, self.grid.slabs
         data["layout"] = np.asarray(CHECKPOINT_LAYOUT)
-        for k in _CKPT_OPTIONAL:
+        for k in _CKPT_SLEEP:
             data[f"o_{k}"] = np.asarray(getattr(self, k))
         for k, v in (extra or {}).items():
             data[f"x_{k}"] = np.asarray(v)
@@ -616,9 +546,9 @@ class Simulation:
         except Exception as exc:  # zipfile/OSError/ValueError: a truncated or foreign file
             raise CheckpointError(f"cannot read checkpoint {path}: {exc}") from exc
         layout = int(data.get("layout", -1))
-        if layout not in (2, CHECKPOINT_LAYOUT):
-            raise CheckpointError(f"checkpoint {path} has layout {layout}, this engine reads 2 "
-                                  f"and {CHECKPOINT_LAYOUT}: refusing to load it")
+        if layout != CHECKPOINT_LAYOUT:
+            raise CheckpointError(f"checkpoint {path} has layout {layout}, this engine reads "
+                                  f"only layout {CHECKPOINT_LAYOUT}: refusing to load it")
         sim = cls.__new__(cls)
         try:
             for k in _CKPT_ARRAYS:
@@ -626,22 +556,15 @@ class Simulation:
             for k in _CKPT_SCALARS:
                 setattr(sim, k, data[f"s_{k}"].item())
             g = data["grid"]
-            nc = g[4:7].astype(INDEX)
-            if "grid_rows" in data:
-                rows, slabs = data["grid_rows"].astype(INDEX), data["grid_slabs"].astype(INDEX)
-            else:  # written before the blocked cell order: z-major cells
-                rows, slabs = cell_rows(nc, layer_cells=np.iinfo(INDEX).max)
-            sim.grid = Grid(lo=g[:3].copy(), h=float(g[3]), nc=nc, rows=rows, slabs=slabs)
+            rows, slabs = data["grid_rows"].astype(INDEX), data["grid_slabs"].astype(INDEX)
+            sim.grid = Grid(lo=g[:3].copy(), h=float(g[3]), nc=g[4:7].astype(INDEX), rows=rows,
+                            slabs=slabs)
+            sim.sleep_speed = float(data["o_sleep_speed"])
+            sim.sleep_steps = int(data["o_sleep_steps"])
+            sim.quiet = np.ascontiguousarray(data["o_quiet"], np.int32)
         except KeyError as exc:
             raise CheckpointError(f"checkpoint {path} lacks {exc}") from exc
-        if layout == 2:  # pairs listed under the earlier particle: turned around, same units
-            sim._turn_half_list()
         sim._ncell = int(np.prod(sim.grid.nc))
-        # written since sleeping particles (an older checkpoint of the same layout: off)
-        sim.sleep_speed = float(data["o_sleep_speed"]) if "o_sleep_speed" in data else 0.0
-        sim.sleep_steps = int(data["o_sleep_steps"]) if "o_sleep_steps" in data else 0
-        sim.quiet = (np.ascontiguousarray(data["o_quiet"], np.int32) if "o_quiet" in data
-                     else np.zeros(0, np.int32))
         sim._gone_pid = [data["gone_pid"]]
         sim._gone_step = [data["gone_step"]]
         sim._gone_face = [data["gone_face"]]
@@ -656,7 +579,6 @@ class Simulation:
         sim.material = material
         sim.wall_material = wall_material
         sim.n_threads = n_threads
-        sim.integrate_frozen = sim.frozen_pairs = False  # measurement switches are not resumed
         sim._set_threads()
         extra = {k[2:]: v for k, v in data.items() if k.startswith("x_")}
         return sim, extra
