@@ -37,9 +37,7 @@ def _settings_for(cfg_overrides=None):
     cfg["early_stop"]["enabled"] = False
     cfg["snapshots_t_star"] = [0.3, 0.9]
     s = tconfig.run_settings(cfg)
-    s["threads"] = 1
-    s["progress_interval"] = 1e9
-    return s
+    return s.replace(threads=1, progress_interval=1e9)
 
 
 class FakeSimulation:
@@ -131,7 +129,7 @@ def _fake_run(geometry="schwarz_p", k_c_kj=0.0, seed=1, cfg=None):
 
 @pytest.fixture(scope="session")
 def settings_for():
-    """``settings_for()``: a fresh dict of the run settings of the small test config
+    """``settings_for()``: the run settings (a frozen ``RunSettings``) of the small test config
     (.test/config.yaml with L = 12 d, 1.2 t*, samples every 0.1 t*, no early stop, 1 thread)."""
     return _settings_for
 

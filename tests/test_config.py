@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -56,7 +57,7 @@ def test_defaults_are_valid_and_filled():
     assert cfg["geometries"] and cfg["run"]["dt"] == 1e-6
     assert cfg["particle"]["phi"] == 0.62 and cfg["shell"]["rule"] == "level_set"
     s = run_settings(cfg)
-    assert s["duration"] == 0.25 and s["sample_interval"] == 0.005
+    assert s.duration == 0.25 and s.sample_interval == 0.005
 
 
 @pytest.mark.parametrize("path", ["config/config.yaml", "config/paper.yaml", ".test/config.yaml"])
@@ -81,8 +82,8 @@ def test_paper_config_is_the_full_study():
     assert len(runs) == 27 + 8
     extra = sorted((g, k) for g, k, s in runs if s != 1)
     assert extra == sorted([(g, k) for g, k in (("schwarz_p", 38), ("schwarz_p", 39), ("gyroid", 35), ("gyroid", 39))] * 2)
-    assert run_settings(cfg)["duration"] == pytest.approx(0.25)
-    assert run_settings(cfg)["sample_interval"] == pytest.approx(0.005)
+    assert run_settings(cfg).duration == pytest.approx(0.25)
+    assert run_settings(cfg).sample_interval == pytest.approx(0.005)
 
 
 def test_kc_per_geometry():
@@ -119,8 +120,8 @@ def test_detail_kc_must_be_in_some_list():
 def test_t_star_units_convert():
     cfg = validate({"L_over_d": 100, "run": {"time_unit": "t_star", "duration": 4.0, "sample_interval": 0.1}})
     T = (2 * 100 * 45e-6 / 9.81) ** 0.5
-    assert run_settings(cfg)["duration"] == pytest.approx(4 * T)
-    assert run_settings(cfg)["sample_interval"] == pytest.approx(0.1 * T)
+    assert run_settings(cfg).duration == pytest.approx(4 * T)
+    assert run_settings(cfg).sample_interval == pytest.approx(0.1 * T)
 
 
 BAD = {
@@ -194,3 +195,25 @@ def test_replicates_rejected(rep, needle):
     with pytest.raises(ConfigError) as err:
         validate({"geometries": ["schwarz_p", "gyroid"], "k_c": [0, 35], "seeds": [1], "replicates": rep})
     assert needle in str(err.value), str(err.value)
+
+
+def test_run_settings_are_frozen_and_round_trip_through_the_job_params():
+    """The settings are one typed, frozen object: a variant is made with ``replace`` (an unknown
+    name is refused), the job's params leave out only the bookkeeping, and the job rebuilds the
+    same settings from them."""
+    import dataclasses
+
+    s = run_settings(load(ROOT / "config/paper.yaml"))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.dt = 2e-6
+    with pytest.raises(TypeError):
+        s.replace(time_step=2e-6)
+    t = s.replace(dt=2e-6)
+    assert t.dt == 2e-6 and s.dt == 1e-6
+    job = s.job_params()
+    assert list(job) == sorted(job)
+    assert set(job) == {f.name for f in dataclasses.fields(s)} - {"threads", "progress_interval"}
+    assert s.L == pytest.approx(100 * 45e-6) and job["snapshots_t_star"] == list(s.snapshots_t_star)
+    back = type(s).from_job_params(job, threads=s.threads, progress_interval=s.progress_interval)
+    assert back == s
+    assert json.loads(json.dumps(s.as_dict())) == s.as_dict()

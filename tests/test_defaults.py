@@ -88,15 +88,15 @@ def test_validated_empty_config_is_the_study():
     """What the workflow actually runs with: the defaults filled in by ``validate``."""
     cfg = tconfig.validate({})
     s = tconfig.run_settings(cfg)
-    pairs = [("d", s["d"], "params.D_PARTICLE"), ("density", s["density"], "params.DENSITY"),
-             ("young", s["young"], "params.YOUNG"), ("poisson", s["poisson"], "params.POISSON"),
-             ("restitution", s["restitution"], "params.RESTITUTION"),
-             ("friction", s["friction"], "params.FRICTION"), ("dt", s["dt"], "params.DT"),
-             ("duration", s["duration"], "params.RUN_TIME_PAPER"),
-             ("sample_interval", s["sample_interval"], "params.SAMPLE_INTERVAL"),
-             ("early_stop_window_t_star", s["early_stop_window_t_star"], "params.EARLY_STOP_WINDOW_T_STAR"),
-             ("early_stop_ke_ratio", s["early_stop_ke_ratio"], "params.EARLY_STOP_KE_RATIO"),
-             ("snapshots_t_star", s["snapshots_t_star"], "params.SNAPSHOT_TSTAR")]
+    pairs = [("d", s.d, "params.D_PARTICLE"), ("density", s.density, "params.DENSITY"),
+             ("young", s.young, "params.YOUNG"), ("poisson", s.poisson, "params.POISSON"),
+             ("restitution", s.restitution, "params.RESTITUTION"),
+             ("friction", s.friction, "params.FRICTION"), ("dt", s.dt, "params.DT"),
+             ("duration", s.duration, "params.RUN_TIME_PAPER"),
+             ("sample_interval", s.sample_interval, "params.SAMPLE_INTERVAL"),
+             ("early_stop_window_t_star", s.early_stop_window_t_star, "params.EARLY_STOP_WINDOW_T_STAR"),
+             ("early_stop_ke_ratio", s.early_stop_ke_ratio, "params.EARLY_STOP_KE_RATIO"),
+             ("snapshots_t_star", list(s.snapshots_t_star), "params.SNAPSHOT_TSTAR")]
     for name, found, source in pairs:
         assert found == _constant(source), _differs(f"run_settings(validate({{}}))[{name!r}]", found, source,
                                                     _constant(source))
@@ -269,5 +269,6 @@ def test_cell_kinds_mapped_by_the_cell_convention():
                       attrs={"L": L})
     engine = _KindEngine()
     with pytest.raises(_Stop):
-        discharge.make_simulation(cell, {"L": L, "density": params.DENSITY}, 0.0, engine=engine)
+        discharge.make_simulation(cell, tconfig.run_settings(tconfig.validate({"L_over_d": 10})), 0.0,
+                                  engine=engine)
     np.testing.assert_array_equal(engine.kind, [9, 7, 7, 9])

@@ -13,9 +13,9 @@ D = 45e-6
 
 def test_cell_that_empties_stops_as_empty(settings_for):
     s = settings_for()
-    s.update(early_stop=True, duration=3.0 * (2 * s["L"] / 9.81) ** 0.5)
-    pos = lattice(4, 1.2 * D, centre=(0, 0, -0.2 * s["L"]))  # no shell: everything falls out
-    ds = run_discharge(synthetic_cell(pos, np.zeros(len(pos)), s["L"]), s, 0.0, log=lambda m: None)
+    s = s.replace(early_stop=True, duration=3.0 * (2 * s.L / 9.81) ** 0.5)
+    pos = lattice(4, 1.2 * D, centre=(0, 0, -0.2 * s.L))  # no shell: everything falls out
+    ds = run_discharge(synthetic_cell(pos, np.zeros(len(pos)), s.L), s, 0.0, log=lambda m: None)
     assert ds.attrs["stop_reason"] == "empty"
     assert ds["retention"].values[-1] == 0.0
     arrested = ds["arrested"].values
@@ -45,10 +45,10 @@ def closed_shell():
 
 def test_closed_shell_stops_as_arrested(settings_for):
     s = settings_for()
-    s.update(early_stop=True, early_stop_window_t_star=0.3,
-             duration=4.0 * (2 * s["L"] / 9.81) ** 0.5)
+    s = s.replace(early_stop=True, early_stop_window_t_star=0.3,
+             duration=4.0 * (2 * s.L / 9.81) ** 0.5)
     pos, kind = closed_shell()
-    ds = run_discharge(synthetic_cell(pos, kind, s["L"]), s, 0.0, log=lambda m: None)
+    ds = run_discharge(synthetic_cell(pos, kind, s.L), s, 0.0, log=lambda m: None)
     assert ds.attrs["stop_reason"] == "arrested"
     assert np.all(ds["retention"].values == 1.0)
     assert ds["arrested"].values[-1] == 1 and ds["arrested_t_star"] < 4.0
@@ -60,16 +60,16 @@ def test_sleeping_option_reaches_the_engine(settings_for):
     (speed x sqrt(g d), window x t*); part of the arrested powder sleeps and the run still stops as
     arrested with everything retained."""
     s = settings_for()
-    assert s["sleep_speed_over_sqrt_gd"] == 0  # off by default
+    assert s.sleep_speed_over_sqrt_gd == 0  # off by default
     pos, kind = closed_shell()
-    cell = synthetic_cell(pos, kind, s["L"])
+    cell = synthetic_cell(pos, kind, s.L)
     assert make_simulation(cell, s, 0.0).sleep_steps == 0
-    s.update(early_stop=True, early_stop_window_t_star=0.3, sleep_speed_over_sqrt_gd=0.05,
-             sleep_window_t_star=0.05, duration=4.0 * params.time_scale(s["L"]))
+    s = s.replace(early_stop=True, early_stop_window_t_star=0.3, sleep_speed_over_sqrt_gd=0.05,
+             sleep_window_t_star=0.05, duration=4.0 * params.time_scale(s.L))
     sim = make_simulation(cell, s, 0.0)
-    assert sim.sleep_speed == pytest.approx(0.05 * np.sqrt(params.GRAVITY * s["d"]), rel=1e-12)
-    assert sim.sleep_steps == int(np.ceil(0.05 * params.time_scale(s["L"]) / s["dt"] - 1e-9))
-    sim.run(int(2.0 * params.time_scale(s["L"]) / s["dt"]))
+    assert sim.sleep_speed == pytest.approx(0.05 * np.sqrt(params.GRAVITY * s.d), rel=1e-12)
+    assert sim.sleep_steps == int(np.ceil(0.05 * params.time_scale(s.L) / s.dt - 1e-9))
+    sim.run(int(2.0 * params.time_scale(s.L) / s.dt))
     assert sim.n_asleep > 0.3 * sim.n_free  # (12 of 27 when written)
     ds = run_discharge(cell, s, 0.0, log=lambda m: None)
     assert ds.attrs["stop_reason"] == "arrested" and np.all(ds["retention"].values == 1.0)

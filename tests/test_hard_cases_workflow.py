@@ -39,6 +39,6 @@ def test_packing_relaxes_a_start_with_overlaps_above_30_percent():
 def test_discharge_refuses_a_cell_with_a_30_percent_overlap(settings_for):
     s = settings_for()
     pos = [[0.0, 0.0, 0.0], [0.7 * D, 0.0, 0.0], [0.0, 0.0, 3 * D]]
-    cell = synthetic_cell(pos, [0, 0, 1], s["L"])
+    cell = synthetic_cell(pos, [0, 0, 1], s.L)
     with pytest.raises(StabilityError, match=r"overlap / d = 0\.3 exceeds the limit 0\.15"):
         run_discharge(cell, s, 0.0, log=lambda m: None)

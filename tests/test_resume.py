@@ -24,7 +24,7 @@ WALL_CLOCK = ["wall_time", "particle_steps_per_s", "elapsed_wall_time"]
 @pytest.fixture(scope="module")
 def cell_file(tmp_path_factory, settings_for):
     s = settings_for()
-    pack = make_packing(s["L"], d=s["d"], seed=3)
+    pack = make_packing(s.L, d=s.d, seed=3)
     cell = tpms.carve(pack, "schwarz_p", rule="level_set")
     path = tmp_path_factory.mktemp("cell") / "cell.nc"
     cell.to_netcdf(path)
@@ -95,7 +95,7 @@ def test_killed_run_resumes_identically(cell_file, tmp_path, sig, settings_for):
 def test_foreign_and_corrupted_checkpoints_start_over(cell_file, tmp_path, settings_for):
     cell = load(cell_file)
     s = settings_for()
-    s["duration"] = 0.2 * s["duration"]
+    s = s.replace(duration=0.2 * s.duration)
     ckpt = tmp_path / "c.npz"
     # a checkpoint of k_c = 0 is refused by the k_c = 35 kJ m-3 run
     logs = []
@@ -127,8 +127,7 @@ def test_particle_dumps(cell_file, tmp_path, settings_for):
 
     cell = load(cell_file)
     s = settings_for()
-    s["duration"] = 0.3
-    s["dump_every_samples"] = 2
+    s = s.replace(duration=0.3, dump_every_samples=2)
     ds = run_discharge(cell, s, 0.0, log=lambda m: None, dump_dir=tmp_path / "dumps")
     files = sorted((tmp_path / "dumps").glob("powder_*.xyz"))
     assert len(files) == (ds.sizes["time"] + 1) // 2

@@ -90,14 +90,14 @@ def _partly_trapped_cell(L):
 
 def test_replayed_early_stop_is_the_real_early_stopped_run(settings_for):
     s = settings_for()
-    s.update(early_stop=True, duration=4.0 * params.time_scale(s["L"]))
-    cell = _partly_trapped_cell(s["L"])
-    conservative = run_discharge(cell, dict(s, early_stop_window_t_star=1.2, early_stop_ke_ratio=1e-3),
+    s = s.replace(early_stop=True, duration=4.0 * params.time_scale(s.L))
+    cell = _partly_trapped_cell(s.L)
+    conservative = run_discharge(cell, s.replace(early_stop_window_t_star=1.2, early_stop_ke_ratio=1e-3),
                                  0.0, log=lambda m: None)
     assert conservative.attrs["stop_reason"] == "arrested"
     assert 0 < conservative["retention"].values[-1] < 1  # some left, some trapped
     for window, ke in ((0.3, 0.01), (0.6, 1e-3), (1.2, 1e-3)):
-        real = run_discharge(cell, dict(s, early_stop_window_t_star=window, early_stop_ke_ratio=ke),
+        real = run_discharge(cell, s.replace(early_stop_window_t_star=window, early_stop_ke_ratio=ke),
                              0.0, log=lambda m: None)
         replay = sve.replay_early_stop(conservative, window, ke)
         for name in ("retention", "n_inside", "n_evacuated", "kinetic_energy", "arrested",

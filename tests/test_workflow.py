@@ -153,18 +153,6 @@ def test_rerun_does_nothing(sweep):
     assert "Nothing to be done" in proc.out
 
 
-def test_deleting_one_run_reruns_only_it(sweep):
-    victim = sweep / "results" / "runs" / "gyroid_kc35_L12_seed1.nc"
-    victim.unlink()
-    counts = job_counts(snakemake("-n", workdir=sweep).out)
-    assert counts["discharge"] == 1
-    assert "packing" not in counts and "carve" not in counts
-    assert counts["aggregate_retention"] == 1 and counts["aggregate_kinematics"] == 1
-    snakemake(workdir=sweep)
-    assert victim.exists()
-    assert "Nothing to be done" in snakemake("-n", workdir=sweep).out
-
-
 def test_changing_one_kc_touches_only_its_jobs(sweep, tmp_path):
     cfg = yaml.safe_load(TEST_CONFIG.read_text())
     cfg["k_c"] = [0, 30]
@@ -200,20 +188,26 @@ def test_bookkeeping_change_reruns_nothing(sweep, tmp_path):
     assert not {"checkpoint_interval", "progress_interval"} & set(recorded["run"])
 
 
-def test_damaged_run_file_is_set_aside_and_rebuilt(sweep):
-    """A truncated intermediate is named, moved to <name>.corrupt and rebuilt by the same
-    invocation (issue 31.4; before, every rerun failed on a raw netCDF error until the file was
-    found and deleted by hand)."""
-    victim = sweep / "results" / "runs" / "schwarz_p_kc0_L12_seed1.nc"
-    victim.write_bytes(victim.read_bytes()[:4000])
+def test_deleted_and_damaged_runs_rebuild_alone(sweep):
+    """Deleting one run re-runs only it (and what is downstream of it); a truncated one is named,
+    moved to <name>.corrupt and rebuilt by the same invocation (issue 31.4; before, every rerun
+    failed on a raw netCDF error until the file was found and deleted by hand). Both in one
+    invocation, so that the figures are re-made once."""
+    deleted = sweep / "results" / "runs" / "gyroid_kc35_L12_seed1.nc"
+    deleted.unlink()
+    damaged = sweep / "results" / "runs" / "schwarz_p_kc0_L12_seed1.nc"
+    damaged.write_bytes(damaged.read_bytes()[:4000])
     dry = snakemake("-n", workdir=sweep)
     assert "schwarz_p_kc0_L12_seed1.nc cannot be read" in dry.out and "moved to" in dry.out, dry.out
-    assert (victim.parent / (victim.name + ".corrupt")).exists()
+    assert (damaged.parent / (damaged.name + ".corrupt")).exists()
     counts = job_counts(dry.out)
-    assert counts["discharge"] == 1 and "carve" not in counts
+    assert counts["discharge"] == 2
+    assert "packing" not in counts and "carve" not in counts
+    assert counts["aggregate_retention"] == 1 and counts["aggregate_kinematics"] == 1
     snakemake(workdir=sweep)
-    with xr.open_dataset(victim) as ds:
-        assert ds["retention"].values[0] == 1.0
+    for path in (deleted, damaged):
+        with xr.open_dataset(path) as ds:
+            assert ds["retention"].values[0] == 1.0
     assert "Nothing to be done" in snakemake("-n", workdir=sweep).out
 
 

@@ -11,8 +11,11 @@ Snakefile calls it before any job is scheduled; it also works on its own::
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
+from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import yaml
 
@@ -198,35 +201,95 @@ def kc_label(k_c_kj: float) -> str:
     return f"{v:.6g}"
 
 
-def run_settings(cfg: dict) -> dict:
-    """The resolved, SI settings of one discharge run (what ``tpmsflow.discharge`` takes)."""
+@dataclass(frozen=True)
+class RunSettings:
+    """The resolved settings of one discharge run, SI (what :func:`tpmsflow.discharge.run_discharge`
+    takes), made by :func:`run_settings` from a validated config. Frozen: derive a variant with
+    :meth:`replace`. The values are the config's as validated (not converted), so that
+    :meth:`as_dict` and the run key hashed from it stay those of the runs already made."""
+
+    L: float                          #: cube edge [m]
+    d: float                          #: particle diameter [m]
+    density: float                    #: [kg m-3]
+    duration: float                   #: simulated time [s]
+    sample_interval: float            #: [s]
+    dt: float                         #: time step [s]
+    threads: int                      #: Numba threads (bookkeeping)
+    max_overlap_over_d: float         #: stability-guard overlap limit [1]
+    skin_over_d: float                #: Verlet skin [1]
+    sleep_speed_over_sqrt_gd: float   #: sleeping particles' speed threshold [1]; 0: off
+    sleep_window_t_star: float        #: how long slow before sleeping [1]
+    progress_interval: float          #: wall time between progress lines [s] (bookkeeping)
+    young: float                      #: [Pa]
+    poisson: float                    #: [1]
+    restitution: float                #: [1]
+    friction: float                   #: [1]
+    early_stop: bool
+    early_stop_window_t_star: float   #: [1]
+    early_stop_ke_ratio: float        #: [1]
+    snapshots_t_star: tuple           #: snapshot instants [1]
+    overlap_max_over_d: float         #: overlap histogram range [1]
+    overlap_bins: int
+    force_max_over_weight: float      #: force histogram range [1]
+    force_bins: int
+    dump_every_samples: int           #: particle dumps every this many samples; 0: none
+
+    #: the fields that only size or watch the job: not part of a run's identity
+    BOOKKEEPING: ClassVar[tuple] = ("threads", "progress_interval")
+
+    def replace(self, **changes) -> "RunSettings":
+        """A copy with ``changes`` (field names as keywords); an unknown name raises TypeError."""
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        """Every field, JSON-ready (the run file's ``settings`` attribute)."""
+        out = dataclasses.asdict(self)
+        out["snapshots_t_star"] = list(self.snapshots_t_star)
+        return out
+
+    def job_params(self) -> dict:
+        """:meth:`as_dict` less :attr:`BOOKKEEPING`, keys sorted: a run's identity (the
+        workflow's job params and the checkpoint's run key)."""
+        d = self.as_dict()
+        return {k: d[k] for k in sorted(d) if k not in self.BOOKKEEPING}
+
+    @classmethod
+    def from_job_params(cls, job_params: dict, threads: int, progress_interval: float) -> "RunSettings":
+        """The settings back from :meth:`job_params` and the job's bookkeeping."""
+        d = dict(job_params, threads=threads, progress_interval=progress_interval)
+        d["snapshots_t_star"] = tuple(d["snapshots_t_star"])
+        return cls(**d)
+
+
+def run_settings(cfg: dict) -> RunSettings:
+    """The resolved, SI settings of one discharge run from a validated config."""
     d = cfg["particle"]["diameter"]
     L = cfg["L_over_d"] * d
     m = cfg["material"]
-    return {
-        "L": L,
-        "d": d,
-        "density": cfg["particle"]["density"],
-        "duration": _duration_s(cfg, cfg["run"]["duration"]),
-        "sample_interval": _duration_s(cfg, cfg["run"]["sample_interval"]),
-        "dt": cfg["run"]["dt"],
-        "threads": cfg["run"]["threads"],
-        "max_overlap_over_d": cfg["run"]["max_overlap_over_d"],
-        "skin_over_d": cfg["run"]["skin_over_d"],
-        "sleep_speed_over_sqrt_gd": cfg["run"]["sleep_speed_over_sqrt_gd"],
-        "sleep_window_t_star": cfg["run"]["sleep_window_t_star"],
-        "progress_interval": cfg["run"]["progress_interval"],
-        "young": m["young"],
-        "poisson": m["poisson"],
-        "restitution": m["restitution"],
-        "friction": m["friction"],
-        "early_stop": bool(cfg["early_stop"]["enabled"]),
-        "early_stop_window_t_star": cfg["early_stop"]["window_t_star"],
-        "early_stop_ke_ratio": cfg["early_stop"]["kinetic_energy_ratio"],
-        "snapshots_t_star": list(cfg["snapshots_t_star"]),
-        "overlap_max_over_d": cfg["histograms"]["overlap_max_over_d"],
-        "overlap_bins": cfg["histograms"]["overlap_bins"],
-        "force_max_over_weight": cfg["histograms"]["force_max_over_weight"],
-        "force_bins": cfg["histograms"]["force_bins"],
-        "dump_every_samples": cfg["dumps"]["every_samples"],
-    }
+    return RunSettings(
+        L=L,
+        d=d,
+        density=cfg["particle"]["density"],
+        duration=_duration_s(cfg, cfg["run"]["duration"]),
+        sample_interval=_duration_s(cfg, cfg["run"]["sample_interval"]),
+        dt=cfg["run"]["dt"],
+        threads=cfg["run"]["threads"],
+        max_overlap_over_d=cfg["run"]["max_overlap_over_d"],
+        skin_over_d=cfg["run"]["skin_over_d"],
+        sleep_speed_over_sqrt_gd=cfg["run"]["sleep_speed_over_sqrt_gd"],
+        sleep_window_t_star=cfg["run"]["sleep_window_t_star"],
+        progress_interval=cfg["run"]["progress_interval"],
+        young=m["young"],
+        poisson=m["poisson"],
+        restitution=m["restitution"],
+        friction=m["friction"],
+        early_stop=bool(cfg["early_stop"]["enabled"]),
+        early_stop_window_t_star=cfg["early_stop"]["window_t_star"],
+        early_stop_ke_ratio=cfg["early_stop"]["kinetic_energy_ratio"],
+        snapshots_t_star=tuple(cfg["snapshots_t_star"]),
+        overlap_max_over_d=cfg["histograms"]["overlap_max_over_d"],
+        overlap_bins=cfg["histograms"]["overlap_bins"],
+        force_max_over_weight=cfg["histograms"]["force_max_over_weight"],
+        force_bins=cfg["histograms"]["force_bins"],
+        dump_every_samples=cfg["dumps"]["every_samples"],
+    )

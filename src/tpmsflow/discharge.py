@@ -28,6 +28,7 @@ import numpy as np
 import xarray as xr
 
 from . import __version__, io, params, tpms, variables
+from .config import RunSettings
 
 #: cube faces in the engine's order (``Simulation.exits_per_face``)
 FACES = params.FACES
@@ -72,13 +73,13 @@ def _slab(sim, d: float):
     return pos[sel, 0], pos[sel, 2], vel[sel, 2]
 
 
-def _histograms(sim, settings: dict, d: float, weight: float):
+def _histograms(sim, settings: RunSettings, d: float, weight: float):
     # the engine records the contacts of the last step of every run() block, set-up included
     c = sim.contacts()
     overlap = np.asarray(c["overlap"], float)
     force = np.asarray(c["total_force"], float)  # |F_n + F_t| >= 0
-    o_edges = np.linspace(0.0, settings["overlap_max_over_d"], settings["overlap_bins"] + 1)
-    f_edges = np.linspace(0.0, settings["force_max_over_weight"], settings["force_bins"] + 1)
+    o_edges = np.linspace(0.0, settings.overlap_max_over_d, settings.overlap_bins + 1)
+    f_edges = np.linspace(0.0, settings.force_max_over_weight, settings.force_bins + 1)
     o, f = overlap / d, force / weight
     o_hist = np.histogram(o, bins=o_edges)[0]
     f_hist = np.histogram(f, bins=f_edges)[0]
@@ -151,14 +152,13 @@ class EtaEstimator:
         return cost * work, work, cost
 
 
-def _run_key(cell: xr.Dataset, settings: dict, k_c: float) -> str:
+def _run_key(cell: xr.Dataset, settings: RunSettings, k_c: float) -> str:
     """Identity of a run: the cell's particles, the settings and k_c (a checkpoint of any other
     run is refused)."""
     import hashlib
 
     h = hashlib.sha256()
-    h.update(json.dumps({k: v for k, v in settings.items() if k not in ("threads", "progress_interval")},
-                        sort_keys=True).encode())
+    h.update(json.dumps(settings.job_params(), sort_keys=True).encode())
     h.update(repr(float(k_c)).encode())
     for name in ("position", "radius", "kind"):
         h.update(np.ascontiguousarray(cell[name].values).tobytes())
@@ -318,39 +318,38 @@ def early_stop_reason(n_inside: int, steps_since_exit: int, kinetic_energy: floa
     return None
 
 
-def make_simulation(cell: xr.Dataset, settings: dict, k_c: float, engine=None):
+def make_simulation(cell: xr.Dataset, settings: RunSettings, k_c: float, engine=None):
     """The engine's ``Simulation`` for ``cell`` at cohesion ``k_c`` [J m-3], powder at rest."""
     if engine is None:
         from . import dem as engine
     a = 0.5 * float(cell.attrs["L"])
-    if not math.isclose(2 * a, settings["L"], rel_tol=1e-6):
-        raise ValueError(f"cell edge L = {2 * a} m differs from the configured L = {settings['L']} m")
+    if not math.isclose(2 * a, settings.L, rel_tol=1e-6):
+        raise ValueError(f"cell edge L = {2 * a} m differs from the configured L = {settings.L} m")
     kind = np.asarray(cell["kind"].values, np.int8)
     state = engine.make_state(
         np.ascontiguousarray(cell["position"].values, dtype=float),
         np.ascontiguousarray(cell["radius"].values, dtype=float),
         kind=np.where(kind == tpms.SHELL, engine.FROZEN, engine.FREE),
-        density=settings["density"],
+        density=settings.density,
     )
     mat = engine.Material(
-        young=settings["young"], poisson=settings["poisson"], restitution=settings["restitution"],
-        friction=settings["friction"], cohesion=float(k_c),
+        young=settings.young, poisson=settings.poisson, restitution=settings.restitution,
+        friction=settings.friction, cohesion=float(k_c),
     )
-    skin = settings.get("skin_over_d")
     sleep = {}
-    if settings.get("sleep_speed_over_sqrt_gd", params.SLEEP_SPEED_OVER_SQRT_GD) > 0:  # off unless asked for
-        sleep = {"sleep_speed": settings["sleep_speed_over_sqrt_gd"]
-                 * math.sqrt(params.GRAVITY * settings["d"]),
-                 "sleep_time": settings["sleep_window_t_star"] * params.time_scale(settings["L"])}
+    if settings.sleep_speed_over_sqrt_gd > 0:  # off unless asked for
+        sleep = {"sleep_speed": settings.sleep_speed_over_sqrt_gd
+                 * math.sqrt(params.GRAVITY * settings.d),
+                 "sleep_time": settings.sleep_window_t_star * params.time_scale(settings.L)}
     return engine.Simulation(
-        state, box_lo=(-a, -a, -a), box_hi=(a, a, a), material=mat, dt=settings["dt"],
-        gravity=(0.0, 0.0, -params.GRAVITY), max_overlap=settings["max_overlap_over_d"],
-        n_threads=settings["threads"], skin=None if skin is None else float(skin) * settings["d"],
+        state, box_lo=(-a, -a, -a), box_hi=(a, a, a), material=mat, dt=settings.dt,
+        gravity=(0.0, 0.0, -params.GRAVITY), max_overlap=settings.max_overlap_over_d,
+        n_threads=settings.threads, skin=float(settings.skin_over_d) * settings.d,
         **sleep,
     )
 
 
-def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, engine=None,
+def run_discharge(cell: xr.Dataset, settings: RunSettings, k_c: float, *, log=print, engine=None,
                   config: dict | None = None, sim=None, checkpoint=None,
                   checkpoint_interval: float = params.CHECKPOINT_INTERVAL, dump_dir=None) -> xr.Dataset:
     """Discharge ``cell`` at cohesion ``k_c`` [J m-3] with ``settings`` (:func:`tpmsflow.config.run_settings`).
@@ -366,25 +365,25 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
     to an uninterrupted run's; a foreign or corrupted checkpoint is refused with a message, moved
     to ``<name>.refused``, and the run starts over. The file is removed when the run completes.
 
-    ``dump_dir``: where particle dumps go when ``settings["dump_every_samples"]`` > 0
+    ``dump_dir``: where particle dumps go when ``settings.dump_every_samples`` > 0
     (:mod:`tpmsflow.dumps`: the shell once, the powder every that many samples).
     """
     import numba
 
     wall0 = _time.perf_counter()
     revision = io.git_revision()  # the code the run starts with (the tree may change while it runs)
-    d, L, dt = settings["d"], settings["L"], settings["dt"]
+    d, L, dt = settings.d, settings.L, settings.dt
     T = params.time_scale(L)
-    weight = params.particle_weight(d, settings["density"])
-    mass = params.particle_mass(d, settings["density"])
+    weight = params.particle_weight(d, settings.density)
+    mass = params.particle_mass(d, settings.density)
     if sim is None:
         sim = make_simulation(cell, settings, k_c, engine=engine)
 
     # a regular clock: the run ends on a sample (duration rounded to whole sample intervals)
-    every = max(1, int(round(settings["sample_interval"] / dt)))
-    n_total = every * max(1, int(round(settings["duration"] / (every * dt))))
+    every = max(1, int(round(settings.sample_interval / dt)))
+    n_total = every * max(1, int(round(settings.duration / (every * dt))))
     sample_steps = np.arange(0, n_total + 1, every, dtype=np.int64)
-    snap_ts = np.asarray(settings["snapshots_t_star"], float)
+    snap_ts = np.asarray(settings.snapshots_t_star, float)
     snap_steps = np.minimum(np.rint(snap_ts * T / dt).astype(np.int64), n_total)
     events = np.union1d(sample_steps, snap_steps)
     sample_index = {int(s): i for i, s in enumerate(sample_steps)}
@@ -394,12 +393,12 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
 
     rec = _Recorder(len(sample_steps), len(snap_steps))
     n0 = int(sim.n_initial_free)
-    window_steps = int(round(settings["early_stop_window_t_star"] * T / dt))
+    window_steps = int(round(settings.early_stop_window_t_star * T / dt))
     loop = {"k": 0, "last_exit_step": 0, "last_evacuated": -1, "wall_before": 0.0}
     stop_reason, stop_step = "completed", None
     last_log = [_time.perf_counter()]
     ckpt = _Checkpointer(checkpoint, checkpoint_interval, _run_key(cell, settings, k_c), log,
-                         threads=settings["threads"])
+                         threads=settings.threads)
     resumed = ckpt.resume(engine, rec, loop)
     if resumed is not None:
         sim = resumed
@@ -411,7 +410,7 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
     def progress(s, force=False):
         ckpt.maybe_save(s, rec, loop, wall0)
         now = _time.perf_counter()
-        if not force and now - last_log[0] < settings["progress_interval"]:
+        if not force and now - last_log[0] < settings.progress_interval:
             return
         last_log[0] = now
         el = now - wall0 + loop["wall_before"]
@@ -425,7 +424,7 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
             f"ETA {_fmt_hms(left)} ({work:.3g} particle-steps left at the recent cost, powder "
             f"projected at the recent outflow)")
 
-    dump_every = int(settings.get("dump_every_samples", 0) or 0)
+    dump_every = int(settings.dump_every_samples)
     box = ((-0.5 * L,) * 3, (0.5 * L,) * 3)
     if dump_every and dump_dir is None:
         raise ValueError("dump_every_samples > 0 needs a dump_dir")
@@ -467,10 +466,10 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
             if ev in sample_index:
                 if sim.n_evacuated != loop["last_evacuated"]:
                     loop["last_evacuated"], loop["last_exit_step"] = sim.n_evacuated, ev
-                if settings["early_stop"] and ev < n_total:
+                if settings.early_stop and ev < n_total:
                     stop_reason = early_stop_reason(
                         sim.n_inside, ev - loop["last_exit_step"], sim.kinetic_energy(),
-                        window_steps, settings["early_stop_ke_ratio"], mass, d) or "completed"
+                        window_steps, settings.early_stop_ke_ratio, mass, d) or "completed"
                     if stop_reason != "completed":
                         stop_step = ev
                         break
@@ -504,16 +503,16 @@ def run_discharge(cell: xr.Dataset, settings: dict, k_c: float, *, log=print, en
         source=f"tpmsflow {__version__} (git {revision}); numba {numba.__version__}; numpy {np.__version__}",
         numba_version=numba.__version__,
         numpy_version=np.__version__,
-        n_threads=int(settings["threads"]),
+        n_threads=int(settings.threads),
         numba_threads=int(numba.get_num_threads()),
         wall_time_s=float(wall),
         particle_steps=int(sim.particle_steps),
         particle_steps_per_s=float(rate),
         neighbour_rebuilds=int(getattr(sim, "rebuilds", -1)),
         stop_reason=stop_reason,
-        early_stop=int(bool(settings["early_stop"])),
+        early_stop=int(bool(settings.early_stop)),
         config=json.dumps(config if config is not None else {}, sort_keys=True),
-        settings=json.dumps(settings, sort_keys=True),
+        settings=json.dumps(settings.as_dict(), sort_keys=True),
         shell_rule=str(cell.attrs.get("shell_rule", "")),
         shell_thickness=float(cell.attrs.get("shell_thickness", np.nan)),
         side=str(cell.attrs.get("side", "")),

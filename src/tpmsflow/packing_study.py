@@ -47,7 +47,7 @@ def run_case(cfg: dict, geometry: str, k_c_kj: float, seed: int, tol: float, thr
         pk, t_pack = make_packing(cfg, seed, tol, threads)
     cell = tpms.carve(pk, geometry, cfg["shell"]["rule"], cfg["shell"]["thickness_over_d"] * d,
                       cfg["shell"]["side"])
-    settings = dict(cfgmod.run_settings(cfg), threads=threads, progress_interval=1e9)
+    settings = cfgmod.run_settings(cfg).replace(threads=threads, progress_interval=1e9)
     ds = run_discharge(cell, settings, params.kc_to_si(k_c_kj), log=lambda line: log.debug(line))
     ret = ds["retention"].values
     return {

@@ -190,10 +190,7 @@ def get_kc_si(wildcards):
 def get_run_settings(wildcards):
     """Resolved SI settings of one discharge run, less the bookkeeping (threads come from the
     rule's threads, progress_interval from the config: neither may re-run a job)."""
-    settings = run_settings(config)
-    for key in ("threads", "progress_interval"):
-        settings.pop(key)
-    return sort_keys(settings)
+    return run_settings(config).job_params()
 
 
 def get_run_config(wildcards):
@@ -232,7 +229,7 @@ def estimate_discharge_runtime(wildcards, threads):
     """Runtime resource of a discharge job [min], from the assumed throughput per thread."""
     cfg = SVE_CONFIGS[wildcards.setting] if hasattr(wildcards, "setting") else config
     settings = run_settings(cfg)
-    steps = settings["duration"] / settings["dt"]
+    steps = settings.duration / settings.dt
     rate = config["run"]["expected_particle_steps_per_s"] * threads
     n = estimate_powder_particles(cfg["L_over_d"])
     return int(math.ceil(1.5 * n * steps / rate / 60.0)) + 5
@@ -265,10 +262,7 @@ def sve_cell(wildcards):
 
 
 def sve_settings(wildcards):
-    settings = run_settings(SVE_CONFIGS[wildcards.setting])
-    for key in ("threads", "progress_interval"):
-        settings.pop(key)
-    return sort_keys(settings)
+    return run_settings(SVE_CONFIGS[wildcards.setting]).job_params()
 
 
 def sve_run_config(wildcards):

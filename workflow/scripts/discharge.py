@@ -6,6 +6,7 @@ from pathlib import Path
 import numba
 
 from tpmsflow import integrity, io
+from tpmsflow.config import RunSettings
 from tpmsflow.discharge import run_discharge
 
 # bookkeeping read from the config, not from params: changing it re-runs no job
@@ -37,7 +38,7 @@ with open(snakemake.log[0], "w", buffering=1) as log_file, open(attempts, "a", b
     log(f"--- job {snakemake.rule} {snakemake.output[0]} started (threads {threads})")
     if threads < snakemake.threads:
         log(f"NUMBA_NUM_THREADS = {threads}: {threads} threads instead of the rule's {snakemake.threads}")
-    settings = dict(
+    settings = RunSettings.from_job_params(
         snakemake.params.settings,
         threads=threads,
         progress_interval=bookkeeping["progress_interval"],
