@@ -51,8 +51,7 @@ def settled_simulation(st, lo, hi, kc, steps, speed, max_steps, stem, block=1000
     import time
     from pathlib import Path
 
-    from tpmsflow.dem import Material, Simulation
-    from tpmsflow.dem.run import CheckpointError
+    from tpmsflow.dem import CheckpointError, Material, Simulation
 
     path = Path(f"{stem}_kc{kc:g}_v{speed:g}x2_s{steps}.npz")
     mat = Material(cohesion=kc)

@@ -42,7 +42,8 @@ from numba import njit
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import add_settle_arguments, check_settle_arguments, settled_bed  # noqa: E402
 
-from tpmsflow.dem.integrate import compute_forces, initial_integrate  # noqa: E402
+from tpmsflow.dem.forces import compute_forces  # noqa: E402
+from tpmsflow.dem.integrate import initial_integrate  # noqa: E402
 
 #: bytes the force kernel reads per particle (x, v, w, f, t, radius, mass) and per list entry
 #: (row, partner, contact flag, spring): what ``--ranges`` reports as a range's data

@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scenes import add_settle_arguments, check_settle_arguments, settled_bed  # noqa: E402
 
 import tpmsflow.dem  # noqa: E402,F401  (puts the OpenMP layer first)
-from tpmsflow.dem.neighbors import units_balance  # noqa: E402
+from tpmsflow.dem.partition import units_balance  # noqa: E402
 
 #: float64 per thread in the throughput probe: 4160 B, well inside any L1d
 PROBE_ROW = 520
@@ -87,7 +87,7 @@ def probe(reps=400_000, chain=8_000_000):
 
 def _units_line(sim):
     """The force kernel's units at the last rebuild and how evenly the engine's dealing rule
-    shares their work between 2 threads (``neighbors.units_balance``: 1 = equally busy)."""
+    shares their work between 2 threads (``partition.units_balance``: 1 = equally busy)."""
     cost = np.concatenate(([0], np.cumsum(sim.uwork))).astype(np.int64)
     eff = units_balance(np.arange(cost.size, dtype=np.int64), cost, 2)
     return f"{sim.uwork.size} force units, their work shared between 2 threads to {eff:.3f}"

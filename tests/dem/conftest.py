@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, make_state
-from tpmsflow.dem.neighbors import brute_force_pairs
+from tpmsflow.dem.lists import brute_force_pairs
 from tpmsflow.params import D_PARTICLE, DENSITY, POISSON, YOUNG
 
 D = D_PARTICLE

@@ -1,4 +1,4 @@
-"""The blocked cell order of large grids (``neighbors.cell_rows``): a permutation of the cells
+"""The blocked cell order of large grids (``grid.cell_rows``): a permutation of the cells
 made of whole x-rows and whole z-layer slabs; the engine on it lists the same pairs, keeps its
 force units race-free, its 1-vs-2-thread bitwise equality and its checkpoints."""
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from tpmsflow.dem import Material, Simulation
-from tpmsflow.dem import neighbors
-from tpmsflow.dem.neighbors import cell_rows
+from tpmsflow.dem import grid
+from tpmsflow.dem.grid import cell_rows
 from tpmsflow.dem.scenes import dense_pack
 
 
@@ -45,18 +45,18 @@ def test_blocked_order_is_a_permutation_of_whole_rows_and_slabs(nc):
 def test_small_grids_keep_the_z_major_order():
     nc = np.array([26, 26, 26])
     rows, slabs = cell_rows(nc)  # the 10^4 bed's grid, 676 cells per layer: not blocked
-    assert 26 * 26 <= neighbors.LAYER_CELLS
+    assert 26 * 26 <= grid.LAYER_CELLS
     assert np.array_equal(rows, np.arange(26 * 26) * 26)
     assert np.array_equal(slabs, np.arange(27) * 26 * 26)
     rows, slabs = cell_rows(np.array([91, 91, 91]))  # the 10^6 bed's grid: blocked
-    assert slabs.size - 1 == -(-91 // neighbors.SLAB_LAYERS)
+    assert slabs.size - 1 == -(-91 // grid.SLAB_LAYERS)
 
 
 def _block_small_grids(monkeypatch):
     """Grids of more than 16 cells per layer get the blocked order, slabs of 3 layers."""
-    monkeypatch.setattr(neighbors, "LAYER_CELLS", 16)
-    monkeypatch.setattr(neighbors, "BLOCK_CELLS", 16)
-    monkeypatch.setattr(neighbors, "SLAB_LAYERS", 3)
+    monkeypatch.setattr(grid, "LAYER_CELLS", 16)
+    monkeypatch.setattr(grid, "BLOCK_CELLS", 16)
+    monkeypatch.setattr(grid, "SLAB_LAYERS", 3)
 
 
 @pytest.fixture

@@ -1,13 +1,13 @@
 """The free-frozen list build skips free particles with no frozen particle in their 27 cells
-(``neighbors.near_cells``): the flags are exactly the 27-cell block, and the lists stay those
+(``lists.near_cells``): the flags are exactly the 27-cell block, and the lists stay those
 of brute force."""
 
 import numpy as np
 import pytest
 
 from tpmsflow.dem import Material, Simulation
-from tpmsflow.dem.neighbors import (brute_force_pairs, build_list, cell_of, cell_rows,
-                                    near_cells)
+from tpmsflow.dem.grid import cell_of, cell_rows
+from tpmsflow.dem.lists import brute_force_pairs, build_list, near_cells
 
 
 @pytest.mark.parametrize("blocked", [False, True])

@@ -1,7 +1,7 @@
 """Golden values of one contact: the engine's contact law against an independent calculation.
 
 The engine evaluates a pair with :func:`tpmsflow.dem.contact.pair_force` (inlined into the
-SIMD batch kernel :func:`tpmsflow.dem.integrate._batch_law`), from the coefficients of
+SIMD batch kernel :func:`tpmsflow.dem.forces._batch_law`), from the coefficients of
 :func:`tpmsflow.dem.contact.pair_coefficients`. Here each configuration is computed a second
 time from the physics alone (``docs/model.md`` §3), in plain NumPy vector algebra written
 differently from the engine's scalar code: the effective radius, mass and moduli from their
@@ -25,7 +25,8 @@ import pytest
 from tpmsflow.dem import Material
 from tpmsflow.dem.contact import (P_GN, P_GSTAR, P_GT, P_KC, P_MU, P_YSTAR, pair_coefficients,
                                   pair_force)
-from tpmsflow.dem.integrate import N_SCRATCH, _batch_law, kick_factors
+from tpmsflow.dem.forces import N_SCRATCH, _batch_law
+from tpmsflow.dem.integrate import kick_factors
 from tpmsflow.dem.constants import BATCH
 
 pytestmark = pytest.mark.nojit_ok
@@ -265,7 +266,7 @@ def test_batch_kernel_matches_independent_calculation():
     partner), evaluated by the SIMD batch law, which picks m* itself (m_i for a frozen
     partner) and applies the lever arms, and read back as the kernel scatters them: force,
     both torques, spring and normal force of every contact."""
-    from tpmsflow.dem import integrate as ig
+    from tpmsflow.dem import forces as fk
     groups = pair_type_groups()
     assert sorted(len(names) for _, _, names in groups) == [1, 1, 1, 2]
     assert {frozen for frozen, _, _ in groups} == {False, True}
@@ -279,24 +280,24 @@ def test_batch_kernel_matches_independent_calculation():
             c = CONFIGS[name]
             d, m_i, m_j, _, vr, wi, wj, _ = engine_inputs(c)
             for a in range(3):
-                s[(ig._DX + a) * BATCH + col] = d[a]
-                s[(ig._VR + a) * BATCH + col] = vr[a]
-                s[(ig._WI + a) * BATCH + col] = wi[a]
-                s[(ig._WJ + a) * BATCH + col] = wj[a]
-                s[(ig._H0 + a) * BATCH + col] = c["h0"][a]
-            s[ig._RI * BATCH + col] = c["ri"]
-            s[ig._RJ * BATCH + col] = c["rj"]
-            s[ig._MI * BATCH + col] = m_i
-            s[ig._MJ * BATCH + col] = 0.0 if frozen else m_j  # the kernel leaves it unset
+                s[(fk._DX + a) * BATCH + col] = d[a]
+                s[(fk._VR + a) * BATCH + col] = vr[a]
+                s[(fk._WI + a) * BATCH + col] = wi[a]
+                s[(fk._WJ + a) * BATCH + col] = wj[a]
+                s[(fk._H0 + a) * BATCH + col] = c["h0"][a]
+            s[fk._RI * BATCH + col] = c["ri"]
+            s[fk._RJ * BATCH + col] = c["rj"]
+            s[fk._MI * BATCH + col] = m_i
+            s[fk._MJ * BATCH + col] = 0.0 if frozen else m_j  # the kernel leaves it unset
         _batch_law(s, len(names), coef[P_YSTAR], coef[P_GSTAR], coef[P_GN], coef[P_GT],
                    coef[P_MU], coef[P_KC], DT, frozen)
         for col, name in enumerate(names):
             ref = reference(CONFIGS[name])
-            assert_close(row(s, ig._F, col), ref["F"], f"{name} force on i (batch)")
-            assert_close(row(s, ig._TI, col), ref["tau_i"], f"{name} torque on i (batch)")
-            assert_close(row(s, ig._TJ, col), ref["tau_j"], f"{name} torque on j (batch)")
-            assert_close(row(s, ig._H, col), ref["h"], f"{name} spring (batch)")
-            assert_close(s[ig._FN * BATCH + col], ref["fn"], f"{name} normal force (batch)")
+            assert_close(row(s, fk._F, col), ref["F"], f"{name} force on i (batch)")
+            assert_close(row(s, fk._TI, col), ref["tau_i"], f"{name} torque on i (batch)")
+            assert_close(row(s, fk._TJ, col), ref["tau_j"], f"{name} torque on j (batch)")
+            assert_close(row(s, fk._H, col), ref["h"], f"{name} spring (batch)")
+            assert_close(s[fk._FN * BATCH + col], ref["fn"], f"{name} normal force (batch)")
 
 
 def test_pair_coefficients_and_kick_factors():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tpmsflow.dem import FREE, FROZEN, Material, Simulation, StabilityError, make_state
-from tpmsflow.dem.neighbors import brute_force_pairs
+from tpmsflow.dem.lists import brute_force_pairs
 from tpmsflow.dem.scenes import dense_pack, draining_box, gas_in_frozen_box, settling_pack
 from tpmsflow.params import D_PARTICLE
 
@@ -218,7 +218,7 @@ def test_force_units_balance_cost_not_count():
     entries per particle twice as many in the upper half; every unit holds >= 1 layer, every
     bound lies within half the costliest layer of its share, and the lower units hold more
     particles than the upper ones."""
-    from tpmsflow.dem.neighbors import layer_units
+    from tpmsflow.dem.partition import layer_units
     rng = np.random.default_rng(3)
     nz, m = 100, 16
     per_layer = rng.integers(50, 150, nz)
@@ -238,7 +238,7 @@ def test_force_units_balance_cost_not_count():
 
 def _sorted_start(sim):
     from tpmsflow.dem.constants import INDEX
-    from tpmsflow.dem.neighbors import cell_of, counting_sort
+    from tpmsflow.dem.grid import cell_of, counting_sort
     cells = np.empty(sim.n_free, INDEX)
     cell_of(sim.x, sim.grid.lo, sim.grid.h, sim.grid.nc, sim.grid.rows, cells)
     order, start = counting_sort(cells, np.ones(sim.n_free, np.bool_), sim._ncell)
@@ -253,7 +253,7 @@ def test_force_units_balance_two_threads(unit_steps):
     more than the mean), and they are race-free. (Measured by entries alone, without the
     contacts, the same units balance to 0.986.)"""
     from tpmsflow.dem.constants import N_UNITS
-    from tpmsflow.dem.neighbors import layer_units, units_balance, work_cost
+    from tpmsflow.dem.partition import layer_units, units_balance, work_cost
     st, lo, hi = dense_pack(2000)
     sim = Simulation(st, lo, hi, Material(cohesion=35e3), dt=1e-6)
     sim.run(400)
@@ -282,7 +282,7 @@ def test_work_cost_counts_contacts():
     """The work measure of the force units is particles + list entries + CONTACT_WORK per entry
     whose pair overlaps: checked against the overlaps computed here with numpy and against
     the contacts the force kernel itself records at the same positions."""
-    from tpmsflow.dem.neighbors import CONTACT_WORK, work_cost
+    from tpmsflow.dem.partition import CONTACT_WORK, work_cost
     sim = _landing_lattice()
     n = sim.n_free
     rows_f = np.repeat(np.arange(n), np.diff(sim.offf))
@@ -309,7 +309,7 @@ def test_force_units_balance_contacts(unit_steps):
     where units that balance particles and entries alone leave one thread more than 10 %
     over the even share; still race-free."""
     from tpmsflow.dem.constants import N_UNITS
-    from tpmsflow.dem.neighbors import entry_cost, force_units, units_balance, work_cost
+    from tpmsflow.dem.partition import entry_cost, force_units, units_balance, work_cost
     sim = _landing_lattice()
     cost = work_cost(sim.x, sim.radius, sim.xw, sim.radw, sim.offf, sim.nbf, sim.offw, sim.nbw)
     by_entries = force_units(_sorted_start(sim), sim.grid.slabs, N_UNITS,
@@ -325,7 +325,7 @@ def test_force_units_never_race():
     which every row pairs with the particle ``span`` behind (up to a layer of 40 particles, as
     a grid allows; 64 equal units would hold 19) gets units whose pairs join unit u or u - 1
     only, and still splits the work evenly in two in both phases."""
-    from tpmsflow.dem.neighbors import force_units, units_balance
+    from tpmsflow.dem.partition import force_units, units_balance
     n, nz = 1200, 30
     start = np.linspace(0, n, nz + 1).astype(np.int64)  # 1 cell per layer, 40 particles each
     slabs = np.arange(nz + 1, dtype=np.int64)  # 1 cell per slab
@@ -445,7 +445,7 @@ def test_contact_flags_follow_the_contacts():
     it was in contact (its record), and every unflagged entry has a spring of exactly +0.0, the
     invariant ``touch_flags`` derives at rebuilds and loads; checked on a dense cohesive bed
     settling, where contacts close and open (some ended within one step, without a rebuild)."""
-    from tpmsflow.dem.neighbors import touch_flags
+    from tpmsflow.dem.history import touch_flags
     st, lo, hi = dense_pack(2000)
     sim = Simulation(st, lo, hi, Material(cohesion=35e3), dt=1e-6)
     ended = 0

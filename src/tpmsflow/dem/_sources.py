@@ -4,11 +4,13 @@ Numba keys a cached kernel on its own source file only: on that file's contents 
 (numba/numba#10659), on its modification time and size before. The globals a kernel reads
 from another module are frozen into its machine code: ``constants.BATCH``, ``PREFETCH_AHEAD``,
 ``NO_EXIT``, the dtypes. So are the functions it inlines or calls from another module:
-``contact.pair_force``, ``neighbors._near``. An edit there would leave the cached kernels
-running the old values and the old law. Touching the kernel's file does not help any more,
-since its contents stay the same. (Found on 2026-12-20: with ``constants.BATCH`` changed and
-``integrate.py`` touched, the cached force kernel still had the old batch size; its scratch
-check refused to run.)
+``contact.pair_force``, ``lists._near``, and a kernel called from another module's kernel
+(``forces.compute_forces`` in ``integrate.advance``) with all that it compiles in. An edit
+there would leave the cached kernels running the old values and the old law. Touching the
+kernel's file does not help any more, since its contents stay the same. (Found on 2026-12-20:
+with ``constants.BATCH`` changed and ``integrate.py``, then the force kernel's module,
+touched, the cached force kernel still had the old batch size; its scratch check refused to
+run.)
 
 So each kernel module records the digest of the sibling sources it compiles in (listed in
 :data:`KERNEL_MODULES`) as ``SOURCES_DIGEST`` and passes ``cache=CACHE`` to its kernels:
@@ -33,12 +35,21 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 #: the kernel modules and the sibling sources each compiles in, in dependency order (a
-#: module's own recorded digest is part of the sources of those after it)
+#: module's own recorded digest is part of the sources of those after it). A module whose
+#: kernels call another module's kernels lists what those compile in too (``integrate.py``:
+#: ``forces.compute_forces`` and the sources of ``forces.py``), so that it is found stale,
+#: not cached, when one of those changed and the digests were not recorded yet; ``history.py``
+#: compiles in no sibling source
 KERNEL_MODULES = {
     "contact.py": ("constants.py",),
-    "neighbors.py": ("constants.py",),
+    "grid.py": ("constants.py",),
+    "lists.py": ("constants.py", "grid.py"),
+    "partition.py": ("constants.py", "lists.py"),
+    "history.py": (),
     "observe.py": ("constants.py",),
-    "integrate.py": ("constants.py", "contact.py", "neighbors.py", "prefetch.py"),
+    "forces.py": ("constants.py", "contact.py", "lists.py", "partition.py", "prefetch.py"),
+    "integrate.py": ("constants.py", "contact.py", "lists.py", "partition.py", "prefetch.py",
+                     "forces.py"),
 }
 
 _LINE = re.compile(r'^SOURCES_DIGEST = "([0-9a-f]*)"$', re.M)
@@ -95,5 +106,6 @@ def main(argv=None) -> int:
             state = f"written (was {now})"
         elif actual != now:
             stale += 1
-        print(f"{module}: SOURCES_DIGEST {actual} of {', '.join(names)}: {state}")
+        print(f"{module}: SOURCES_DIGEST {actual} of {', '.join(names) or 'no sibling source'}: "
+              f"{state}")
     return 1 if stale else 0

@@ -22,12 +22,12 @@ NO_EXIT = -1
 #: so that the reduction does not depend on how many threads run it
 N_CHUNKS = 64
 
-#: most units of the half-list force kernel (``neighbors.force_units``: whole z-layers, one
+#: most units of the half-list force kernel (``partition.force_units``: whole z-layers, one
 #: each when the grid has fewer, or equal-work units cut at any particle where those balance
 #: the threads better); fixed, not the thread count, so that the summation order does not
 #: depend on it. The figures below are those of the layer units (2026-12-16).
 #: Even units run in parallel, then odd ones, each phase's units dealt to the threads in
-#: groups of about equal work (integrate._unit_forces). Measured on the 10k falling lattice
+#: groups of about equal work (forces._unit_forces). Measured on the 10k falling lattice
 #: (35 layers, 1-3 per unit at 16), force kernel alone, 1 / 2 threads, 12 alternating rounds:
 #: 16 units 1.71-1.72x, 32 units 1.77-1.79x, 64 (one layer each) 1.77-1.80x
 N_UNITS = 64
@@ -39,7 +39,7 @@ STATUS_STEP_GUARD = 2
 
 #: list entries per batch of the force kernel: the entries are tested, the contacts among them
 #: gathered into a scratch block, their contact law evaluated as SIMD code, and the results
-#: added to the particles (see integrate._list_forces). Measured on the flowing L = 40 d cell
+#: added to the particles (see forces._list_forces). Measured on the flowing L = 40 d cell
 #: (force kernel alone, 1 thread, Intel Xeon VM, the kernel of 2026-12-15): 32 -> 63.4,
 #: 64 -> 60.4, 128 -> 63.4, 256 -> 68.8 ns per particle. Measured again on the kernel with the
 #: partner prefetch (2026-12-20, AMD EPYC Zen 5 VM, L1d 48 KB; copies of the kernel with each
@@ -56,7 +56,7 @@ STATUS_STEP_GUARD = 2
 BATCH = 128
 
 #: the force kernel prefetches the state (x, v, w) and the sums (f, t) of the partner this many
-#: free-free list entries ahead (integrate._list_forces; 0: none). Measured (force kernel
+#: free-free list entries ahead (forces._list_forces; 0: none). Measured (force kernel
 #: alone on ranges of one settled SJKR bed, benchmarks/step_cost.py --ranges machinery, 1
 #: thread, AMD EPYC VM, 7 rounds, medians): 10^6 bed 143.6 -> 131.4 ns per particle (distance
 #: 4: 128.4, 16: 129.1, 32: 127.7); x alone prefetched: 144.6 (no gain); 2 x 10^5 bed

@@ -2,8 +2,8 @@
 
 This is what LIGGGHTS computes for ``pair_style gran model hertz tangential history cohesion
 sjkr`` with its defaults (no force clamp, cohesion excluded from the Coulomb limit). The pair
-kernel is a small ``inline="always"`` function; the drivers that loop over particles live in
-:mod:`tpmsflow.dem.integrate`.
+kernel is a small ``inline="always"`` function; the driver that loops over the contacts lives in
+:mod:`tpmsflow.dem.forces`.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from ._sources import cache_ok
 #: the digest of the sibling sources this module's kernel compiles in (listed in
 #: ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`
 #: (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES_DIGEST = "2c15d79f3096edaa"
+SOURCES_DIGEST = "e700f7d98e1ca74f"
 CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 #: layout of a pair-coefficient row (see :func:`pair_coefficients`)
@@ -91,9 +91,10 @@ def pair_coefficients(mi: Material, mj: Material) -> np.ndarray:
     return row
 
 
-# The kernels of integrate.py inline this function; Numba's on-disk cache keys them on
-# integrate.py alone, which records a digest of this file (see tpmsflow.dem._sources): after
-# editing it, run `python -m tpmsflow.kernel_sources --write` (a test fails until then).
+# The kernels of forces.py inline this function (and integrate.py's time loop calls them);
+# Numba's on-disk cache keys them on their own file alone, which records a digest of this
+# file (see tpmsflow.dem._sources): after editing it, run
+# `python -m tpmsflow.kernel_sources --write` (a test fails until then).
 @njit(inline="always", cache=CACHE)
 def pair_force(dx, dy, dz, ri, rj, ms, vrx, vry, vrz, wix, wiy, wiz, wjx, wjy, wjz,
                hx, hy, hz, ystar, gstar, cn, ct, mu, kc, dt):
@@ -114,7 +115,7 @@ def pair_force(dx, dy, dz, ri, rj, ms, vrx, vry, vrz, wix, wiy, wiz, wjx, wjy, w
 
     Written without branches (the Coulomb limit and the cohesion term are selects) so that
     the force kernel's loop over a batch of contacts compiles to SIMD code (see
-    :func:`tpmsflow.dem.integrate._batch_law`). Cost notes (50k dense bench, 1 thread,
+    :func:`tpmsflow.dem.forces._batch_law`). Cost notes (50k dense bench, 1 thread,
     scalar code): one shared square root for both damping coefficients and a squared Coulomb
     test gave ~10 %.
     """

@@ -14,7 +14,7 @@ from .constants import NO_EXIT
 #: they inline or call; listed in ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`.
 #: Numba's on-disk cache is keyed on this file alone, so this line is what tells it that one of
 #: those changed (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES_DIGEST = "2c15d79f3096edaa"
+SOURCES_DIGEST = "e700f7d98e1ca74f"
 CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 

@@ -8,15 +8,18 @@ import numba
 import numpy as np
 
 from .. import params
+from . import checkpoint
 from .constants import (FACES, FLOAT, FREE, FROZEN, INDEX, N_CHUNKS, N_UNITS, NBR, NO_EXIT,
                         STATUS_DONE, STATUS_REBUILD, STATUS_STEP_GUARD)
 from .contact import P_YSTAR, Material, pair_coefficients
-from .integrate import (advance, compute_forces, final_integrate, first_nonfinite_row,
-                        initial_integrate, kick_factors, scratch, sleep_pass)
-from .neighbors import (Grid, build_list, cell_of, counting_sort, entry_rows, force_units,
-                        layer_units, near_cells, permuted, remap_history, touch_flags, unit_work,
-                        work_cost)
+from .forces import compute_forces, scratch
+from .grid import Grid, cell_of, counting_sort, permuted
+from .history import remap_history, touch_flags
+from .integrate import (advance, final_integrate, first_nonfinite_row, initial_integrate,
+                        kick_factors, sleep_pass)
+from .lists import build_list, entry_rows, near_cells
 from .observe import contact_table, count_inside, hertz_potential, kinetic_energy
+from .partition import force_units, layer_units, unit_work, work_cost
 from .state import State
 
 
@@ -35,30 +38,11 @@ class StabilityError(RuntimeError):
             f"resolved by >~10 steps): reduce dt, or check the initial state for overlaps.")
 
 
-#: version of the checkpoint layout; bump whenever the arrays saved by ``Simulation.save`` change
-#: (3: the free-free half list's pairs under the later particle, ``neighbors.scan_neighbors``,
-#: the blocked cell order and the sleep counters). Only this layout is read.
-CHECKPOINT_LAYOUT = 3
-_CKPT_ARRAYS = ("x", "v", "w", "radius", "mass", "pid", "exit_step", "exit_face", "f", "t",
-                "ovl", "x0", "offf", "nbf", "histf", "offw", "nbw", "histw", "units", "_recf",
-                "_recw",
-                "xw", "radw", "pidw", "_startw", "lo", "hi", "g", "pff", "pfw")
-_CKPT_SCALARS = ("step", "rebuilds", "particle_steps", "n_initial_free", "dt", "skin",
-                 "max_overlap_limit")
-#: the sleep setting and counters (empty counters when sleeping is off)
-_CKPT_SLEEP = ("quiet", "sleep_speed", "sleep_steps")
-
-
 def _row_cap(off):
     """A bound on the next build's row length from the last one (0: none yet, count first)."""
     if off.size < 2 or off[-1] == 0:
         return 0
     return int(1.5 * np.diff(off).max()) + 4
-
-
-class CheckpointError(ValueError):
-    """A checkpoint that cannot be resumed: corrupted, foreign layout, or another scene."""
-
 
 
 _EMPTY_REC = np.zeros((0, 3), FLOAT)
@@ -227,7 +211,7 @@ class Simulation:
     def _set_threads(self):
         """Numba's thread count for this run, and one force-kernel scratch slot per thread
         (the kernel deals each phase's units to as many groups as there are slots; the
-        result does not depend on it, see ``integrate._unit_forces``)."""
+        result does not depend on it, see ``forces._unit_forces``)."""
         if self.n_threads is not None:
             numba.set_num_threads(int(self.n_threads))
         k = numba.get_num_threads()
@@ -314,7 +298,7 @@ class Simulation:
         self.rebuilds += 1
 
     def _frozen_near(self):
-        """The cells with a frozen particle among their 27 (``neighbors.near_cells``), which
+        """The cells with a frozen particle among their 27 (``lists.near_cells``), which
         the free-frozen list build scans; the frozen binning never changes, so computed once
         (also for a simulation loaded from a checkpoint)."""
         if getattr(self, "_nearw", None) is None:
@@ -323,7 +307,7 @@ class Simulation:
 
     def _sync_touch(self):
         """The force kernel's contact flags of the list entries, from the springs (see
-        ``neighbors.touch_flags``; call it after changing ``histf``/``histw`` from outside)."""
+        ``history.touch_flags``; call it after changing ``histf``/``histw`` from outside)."""
         self.touchf = touch_flags(self.histf)
         self.touchw = touch_flags(self.histw)
 
@@ -510,75 +494,13 @@ class Simulation:
 
         Resuming with :meth:`Simulation.load` continues bitwise identically to an uninterrupted run.
         """
-        from pathlib import Path
-
-        from .. import atomic
-
-        path = Path(path)
-        data = {f"a_{k}": getattr(self, k) for k in _CKPT_ARRAYS}
-        data.update({f"s_{k}": np.asarray(getattr(self, k)) for k in _CKPT_SCALARS})
-        data["gone_pid"] = np.concatenate(self._gone_pid) if self._gone_pid else np.zeros(0, INDEX)
-        data["gone_step"] = np.concatenate(self._gone_step) if self._gone_step else np.zeros(0, INDEX)
-        data["gone_face"] = np.concatenate(self._gone_face) if self._gone_face else np.zeros(0, np.int8)
-        data["grid"] = np.concatenate([self.grid.lo, [self.grid.h], self.grid.nc.astype(FLOAT)])
-        # the cell order the frozen particles (_startw) and the units were binned in
-        data["grid_rows"], data["grid_slabs"] = self.grid.rows, self.grid.slabs
-        data["layout"] = np.asarray(CHECKPOINT_LAYOUT)
-        for k in _CKPT_SLEEP:
-            data[f"o_{k}"] = np.asarray(getattr(self, k))
-        for k, v in (extra or {}).items():
-            data[f"x_{k}"] = np.asarray(v)
-        # a temporary file with the umask's mode, flushed, renamed: the previous checkpoint stays
-        # until this one is complete (tpmsflow.atomic)
-        with atomic.writing(path) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, **data)
-        return path
+        return checkpoint.save(self, path, extra)
 
     @classmethod
     def load(cls, path, material=None, wall_material=None, n_threads=None):
         """Rebuild a :class:`Simulation` from :meth:`save`; returns (sim, extra dict).
 
-        Raises :class:`CheckpointError` for an unreadable file or another layout version.
+        Raises :class:`~tpmsflow.dem.checkpoint.CheckpointError` for an unreadable file or
+        another layout version.
         """
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
-        except Exception as exc:  # zipfile/OSError/ValueError: a truncated or foreign file
-            raise CheckpointError(f"cannot read checkpoint {path}: {exc}") from exc
-        layout = int(data.get("layout", -1))
-        if layout != CHECKPOINT_LAYOUT:
-            raise CheckpointError(f"checkpoint {path} has layout {layout}, this engine reads "
-                                  f"only layout {CHECKPOINT_LAYOUT}: refusing to load it")
-        sim = cls.__new__(cls)
-        try:
-            for k in _CKPT_ARRAYS:
-                setattr(sim, k, np.ascontiguousarray(data[f"a_{k}"]))
-            for k in _CKPT_SCALARS:
-                setattr(sim, k, data[f"s_{k}"].item())
-            g = data["grid"]
-            rows, slabs = data["grid_rows"].astype(INDEX), data["grid_slabs"].astype(INDEX)
-            sim.grid = Grid(lo=g[:3].copy(), h=float(g[3]), nc=g[4:7].astype(INDEX), rows=rows,
-                            slabs=slabs)
-            sim.sleep_speed = float(data["o_sleep_speed"])
-            sim.sleep_steps = int(data["o_sleep_steps"])
-            sim.quiet = np.ascontiguousarray(data["o_quiet"], np.int32)
-        except KeyError as exc:
-            raise CheckpointError(f"checkpoint {path} lacks {exc}") from exc
-        sim._ncell = int(np.prod(sim.grid.nc))
-        sim._gone_pid = [data["gone_pid"]]
-        sim._gone_step = [data["gone_step"]]
-        sim._gone_face = [data["gone_face"]]
-        sim._chunk_max = np.zeros((N_CHUNKS, 2), FLOAT)
-        sim._entry_rows()
-        sim._kick_factors()
-        sim._sync_touch()
-        # the units' work only deals them to the threads (no effect on the results): measured
-        # again on the loaded positions rather than saved
-        sim.uwork = unit_work(sim.units, work_cost(sim.x, sim.radius, sim.xw, sim.radw, sim.offf,
-                                                   sim.nbf, sim.offw, sim.nbw))
-        sim.material = material
-        sim.wall_material = wall_material
-        sim.n_threads = n_threads
-        sim._set_threads()
-        extra = {k[2:]: v for k, v in data.items() if k.startswith("x_")}
-        return sim, extra
+        return checkpoint.load(cls, path, material, wall_material, n_threads)
