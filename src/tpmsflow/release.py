@@ -157,11 +157,11 @@ def paper_table(rows: list[dict]) -> str:
             lines.append(f"| Gyroid, k_c = {k:g}: retention at t* = 2 within 5 pp of its final value | yes | "
                          f"{100 * at:.1f} % at t* = 2, {100 * r['final']:.1f} % at the end | "
                          f"{'agrees' if ok else 'differs'} |")
-    sp0 = by_case.get(("schwarz_p", 0.0))
-    if sp0 is not None:
-        v, text = paper.STATEMENTS["t10_star_schwarz_p_cohesionless"]
-        lines.append(f"| {text} | t* = {v:g} | t* = {_f(sp0['t10'], '.2f')} | "
-                     f"{'agrees' if abs(sp0['t10'] - v) <= 0.25 else 'differs'} (within 0.25) |")
+    v, text = paper.STATEMENTS["t10_star_schwarz_p_cohesionless"]
+    for (g, k), r in sorted(by_case.items()):  # the statement covers k_c = 0 to 25 kJ m-3
+        if g == "schwarz_p" and k <= 25.0:
+            lines.append(f"| {text}: k_c = {k:g} | t* = {v:g} | t* = {_f(r['t10'], '.2f')} | "
+                         f"{'agrees' if abs(r['t10'] - v) <= 0.25 else 'differs'} (within 0.25) |")
     for kc, order in paper.ORDER.items():
         have = [g for g in order if (g, float(kc)) in by_case]
         if len(have) >= 2:
