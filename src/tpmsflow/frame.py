@@ -1,4 +1,4 @@
-"""Agitation: the rigid motion of the cell (shell and all) as seen from the cell (docs/model.md §8).
+"""Agitation: the rigid motion of the cell (shell and all) as seen from the cell (docs/model.md §7).
 
 The frozen shell moves as one rigid body. The engine keeps integrating in the cell's own frame,
 where the shell stays put (it is never integrated) and the motion appears as fictitious body

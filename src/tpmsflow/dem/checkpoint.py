@@ -59,7 +59,7 @@ def save(sim, path, extra: dict | None = None):
     return path
 
 
-def load(cls, path, material=None, wall_material=None, n_threads=None):
+def load(cls, path, material=None, wall_material=None, n_threads=None, frame=None):
     """A :class:`~tpmsflow.dem.run.Simulation` (of class ``cls``) rebuilt from :func:`save`,
     and the extra arrays: (sim, extra dict) (``Simulation.load``). Raises
     :class:`CheckpointError` for an unreadable file or another layout version."""
@@ -102,6 +102,7 @@ def load(cls, path, material=None, wall_material=None, n_threads=None):
     sim.material = material
     sim.wall_material = wall_material
     sim.n_threads = n_threads
+    sim.frame = frame  # not saved: the caller passes the run's agitation again
     sim._set_threads()
     extra = {k[2:]: v for k, v in data.items() if k.startswith("x_")}
     return sim, extra

@@ -49,6 +49,43 @@ def _init_forces(n, mass, f, t, ovl, gx, gy, gz, track):
             ovl[i] = 0.0
 
 
+@njit(parallel=True, cache=CACHE)
+def frame_forces(n, x, v, w, rad, mass, f, t, om, dom):
+    """Add the rotating cell frame's fictitious forces and torques to the started sums
+    (docs/model.md §7): -m [Ω×(Ω×x) + 2 Ω×v + Ω̇×x] and (2/5) m r² [-Ω×ω - Ω̇], with ``om`` Ω
+    [rad s-1] and ``dom`` dΩ/dt [rad s-2], (3,) in the cell frame; x, v, ω the positions and
+    the (half-step) velocities and spins. The uniform part (g - a) is the start sum's gravity."""
+    ox, oy, oz = om[0], om[1], om[2]
+    ax, ay, az = dom[0], dom[1], dom[2]
+    for i in prange(n):
+        xi, yi, zi = x[i, 0], x[i, 1], x[i, 2]
+        # Ω×x, then Ω×(Ω×x)
+        cx = oy * zi - oz * yi
+        cy = oz * xi - ox * zi
+        cz = ox * yi - oy * xi
+        ccx = oy * cz - oz * cy
+        ccy = oz * cx - ox * cz
+        ccz = ox * cy - oy * cx
+        # Ω×v
+        vx, vy, vz = v[i, 0], v[i, 1], v[i, 2]
+        kx = oy * vz - oz * vy
+        ky = oz * vx - ox * vz
+        kz = ox * vy - oy * vx
+        # Ω̇×x
+        ex = ay * zi - az * yi
+        ey = az * xi - ax * zi
+        ez = ax * yi - ay * xi
+        m = mass[i]
+        f[i, 0] -= m * (ccx + 2.0 * kx + ex)
+        f[i, 1] -= m * (ccy + 2.0 * ky + ey)
+        f[i, 2] -= m * (ccz + 2.0 * kz + ez)
+        inertia = 0.4 * m * rad[i] * rad[i]
+        wx, wy, wz = w[i, 0], w[i, 1], w[i, 2]
+        t[i, 0] -= inertia * ((oy * wz - oz * wy) + ax)
+        t[i, 1] -= inertia * ((oz * wx - ox * wz) + ay)
+        t[i, 2] -= inertia * ((ox * wy - oy * wx) + az)
+
+
 # rows of a batch's scratch block (``scr[slot]``, row r at [r * BATCH, (r + 1) * BATCH)):
 # the contact law's inputs ...
 _DX, _RI, _RJ, _MI, _MJ, _VR, _WI, _WJ, _H0 = 0, 3, 4, 5, 6, 7, 10, 13, 16
@@ -357,7 +394,7 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
                    xw, radw,
                    offf, nbf, rowf, histf, touchf, offw, nbw, roww, histw, touchw, units, uwork,
                    pff, pfw, gx, gy, gz, dt, record, track, recf, recw, scr, sci, quiet, nsleep,
-                   wake2, init=True):
+                   wake2, init=True, rot=None):
     """Forces f [N] and torques t [N m] on the n free particles; with ``track``,
     ``ovl[i] = max delta/(r_i+r_j)`` over i's contacts (what the overlap guard reads; the time
     loop skips it between guard checks: measured +10 %, 9.2e6 -> 1.0e7 particle-steps/s on the
@@ -383,6 +420,9 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     :func:`~tpmsflow.dem.integrate.initial_integrate`), and ``ovl`` is not reset (only valid
     without ``track``).
 
+    ``rot`` (6,) [Ω, dΩ/dt] of a rotating cell frame (:func:`frame_forces`, added after the
+    start sum with ``init``); None: none (pruned when Numba compiles).
+
     ``quiet``, ``nsleep``, ``wake2``: sleeping particles
     (:func:`~tpmsflow.dem.integrate.sleep_pass`, :func:`_list_forces`); ``quiet`` None: none.
     """
@@ -394,6 +434,8 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
         raise ValueError("force-kernel scratch does not match the compiled BATCH/units")
     if init:
         _init_forces(n, mass, f, t, ovl, gx, gy, gz, track)
+        if rot is not None:
+            frame_forces(n, x, v, w, rad, mass, f, t, rot[:3], rot[3:])
     for phase in range(2):
         _unit_forces(phase, units, uwork, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf,
                      rowf, histf, touchf, offw, nbw, roww, histw, touchw, pff, pfw, dt, record,

@@ -18,14 +18,14 @@ import numpy as np
 from numba import njit, prange
 
 from .constants import N_CHUNKS, NO_EXIT, STATUS_DONE, STATUS_REBUILD, STATUS_STEP_GUARD
-from .forces import _start_sum, compute_forces
+from .forces import _start_sum, compute_forces, frame_forces
 from ._sources import cache_ok
 
 #: the digest of the sibling sources these kernels compile in (their globals and the functions
 #: they inline or call; listed in ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`.
 #: Numba's on-disk cache is keyed on this file alone, so this line is what tells it that one of
 #: those changed (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES_DIGEST = "f06bc049b48fd919"
+SOURCES_DIGEST = "b52136f7a58a561d"
 CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 
@@ -207,12 +207,17 @@ def final_integrate(n, v, w, f, t, hm, hr):
 def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi, exit_step,
             exit_face, chunk_max, xw, radw, offf, nbf, rowf, histf, touchf, offw, nbw, roww,
             histw, touchw, units, uwork, pff, pfw, gx, gy, gz, dt, rebuild_d2, guard_s2, recf,
-            recw, scr, sci, quiet, nsleep, sleep2):
+            recw, scr, sci, quiet, nsleep, sleep2, frame=None):
     """Run up to ``nsteps`` whole steps without leaving compiled code.
 
     Returns (steps started, status). On ``STATUS_REBUILD`` / ``STATUS_STEP_GUARD`` the last
     step stopped after its drift: the caller rebuilds (or raises), then computes forces and
     the final half kick of that step itself.
+
+    ``frame`` (nsteps, 9): a moving cell frame's table (``tpmsflow.frame``), row s at the force
+    time of step ``step0 + s + 1``: its g - a replaces (gx, gy, gz), and where Ω or dΩ/dt is
+    non-zero :func:`~tpmsflow.dem.forces.frame_forces` adds the rotating frame's terms. None:
+    gravity alone (pruned when Numba compiles; never together with sleeping).
     """
     for s in range(nsteps):
         step = step0 + s + 1
@@ -222,6 +227,16 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi,
                               exit_step, exit_face, chunk_max, s > 0, False)
             sleep_pass(n, v, w, f, t, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, True,
                        gx, gy, gz)
+        elif frame is not None:  # (frame None: pruned when Numba compiles)
+            initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
+                              exit_step, exit_face, chunk_max, s > 0, True, frame[s, 0],
+                              frame[s, 1], frame[s, 2])
+            turning = False
+            for c in range(3, 9):
+                if frame[s, c] != 0.0:
+                    turning = True
+            if turning:
+                frame_forces(n, x, v, w, rad, mass, f, t, frame[s, 3:6], frame[s, 6:9])
         else:
             initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
                               exit_step, exit_face, chunk_max, s > 0, True, gx, gy, gz)

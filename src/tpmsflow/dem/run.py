@@ -121,13 +121,18 @@ class Simulation:
         particle is a wall to an awake slow one): what it costs in accuracy is measured by the
         speed-vs-error study (``results/speed_vs_error.md``; docs/performance.md, "Settled
         questions").
+    frame : agitation (docs/model.md §7): a :class:`tpmsflow.frame.Vibration` or
+        :class:`~tpmsflow.frame.Rotation` of the cell (anything with ``table(t, g)``), whose
+        fictitious forces act on the free particles; the shell stays frozen in the cell frame.
+        None (default): gravity alone. Not with sleeping particles.
     """
 
     def __init__(self, state: State, box_lo, box_hi, material: Material | None = None,
                  wall_material: Material | None = None, dt: float = params.DT,
                  gravity=(0.0, 0.0, -params.GRAVITY), skin: float | None = None,
                  max_overlap: float = params.MAX_OVERLAP_OVER_D, n_threads: int | None = None,
-                 sleep_speed: float | None = None, sleep_time: float | None = None):
+                 sleep_speed: float | None = None, sleep_time: float | None = None,
+                 frame=None):
         material = material or Material()
         wall_material = wall_material or material
         if not (np.isfinite(dt) and 0 < dt <= 1e-3):
@@ -147,6 +152,10 @@ class Simulation:
         self.g = np.ascontiguousarray(gravity, FLOAT).reshape(3)
         self.material, self.wall_material = material, wall_material
         self.sleep_speed, self.sleep_steps = _sleep_setting(sleep_speed, sleep_time, self.dt)
+        if frame is not None and self.sleep_steps:
+            raise ValueError("sleeping particles (sleep_speed, sleep_time) cannot be combined with "
+                             "an agitated frame: in a shaken or turning cell nothing is at rest")
+        self.frame = frame
         self.pff = pair_coefficients(material, material)
         self.pfw = pair_coefficients(material, wall_material)
         self.n_threads = n_threads
@@ -345,13 +354,25 @@ class Simulation:
                 self._recf = np.zeros((self.nbf.size, 3), FLOAT)
             if self._recw.shape[0] != self.nbw.size:
                 self._recw = np.zeros((self.nbw.size, 3), FLOAT)
+        g, rot = self.g, None
+        if self.frame is not None:  # the cell frame at this step's force time
+            row = self._frame_table(self.step, 1)[0]
+            g = row[:3]
+            if np.any(row[3:] != 0.0):
+                rot = np.ascontiguousarray(row[3:])
         compute_forces(self.n_free, self.x, self.v, self.w, self.radius, self.mass, self.f,
                        self.t, self.ovl, self.xw, self.radw, self.offf, self.nbf, self.rowf,
                        self.histf, self.touchf, self.offw, self.nbw, self.roww, self.histw,
-                       self.touchw, self.units, self.uwork, self.pff, self.pfw, self.g[0],
-                       self.g[1], self.g[2], self.dt, record, track,
+                       self.touchw, self.units, self.uwork, self.pff, self.pfw, g[0],
+                       g[1], g[2], self.dt, record, track,
                        self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC,
-                       self._scr, self._sci, self._quiet, self.sleep_steps, self._sleep2)
+                       self._scr, self._sci, self._quiet, self.sleep_steps, self._sleep2,
+                       True, rot)
+
+    def _frame_table(self, first_step, nsteps):
+        """The frame's table (nsteps, 9) at the force times of steps first_step, ... ."""
+        t = (first_step + np.arange(nsteps)) * self.dt
+        return np.ascontiguousarray(self.frame.table(t, self.g), FLOAT)
 
     def _finish_step(self, status, record=False):
         """Complete a step stopped after its drift: rebuild (or raise), forces, half kick.
@@ -388,6 +409,8 @@ class Simulation:
         """nsteps whole steps; the last one records the contact table."""
         guard2 = (0.5 * self.skin) ** 2
         done = 0
+        # the frame's rows of the compiled steps step + 1 ... step + nsteps - 1
+        table = None if self.frame is None else self._frame_table(self.step + 1, max(nsteps - 1, 0))
         while done < nsteps - 1:
             n = self.n_free
             s, status = advance(nsteps - 1 - done, self.step, n, self.x, self.v, self.w, self.f,
@@ -399,7 +422,8 @@ class Simulation:
                                 self.histw, self.touchw, self.units, self.uwork, self.pff,
                                 self.pfw, self.g[0], self.g[1], self.g[2], self.dt, guard2,
                                 guard2, _EMPTY_REC, _EMPTY_REC, self._scr, self._sci,
-                                self._quiet, self.sleep_steps, self._sleep2)
+                                self._quiet, self.sleep_steps, self._sleep2,
+                                None if table is None else table[done:])
             self.step += s
             done += s
             self.particle_steps += s * n
@@ -497,10 +521,10 @@ class Simulation:
         return checkpoint.save(self, path, extra)
 
     @classmethod
-    def load(cls, path, material=None, wall_material=None, n_threads=None):
+    def load(cls, path, material=None, wall_material=None, n_threads=None, frame=None):
         """Rebuild a :class:`Simulation` from :meth:`save`; returns (sim, extra dict).
 
         Raises :class:`~tpmsflow.dem.checkpoint.CheckpointError` for an unreadable file or
-        another layout version.
+        another layout version. ``frame``: the run's agitation (not saved in the checkpoint).
         """
-        return checkpoint.load(cls, path, material, wall_material, n_threads)
+        return checkpoint.load(cls, path, material, wall_material, n_threads, frame)
