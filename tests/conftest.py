@@ -1,5 +1,5 @@
 """Fixtures shared by the test modules of tests/ (and open to tests/dem/): the run settings of
-the small test config, and a discharge run on a stand-in engine.
+the small test config, a discharge run on a stand-in engine, and a written-out rotation matrix.
 
 Test modules take these as fixtures, never by importing this file or one another. The scenes
 and cells they share are :mod:`tpmsflow.dem.scenes`; the engine tests' own fixtures are in
@@ -12,6 +12,7 @@ times and early stops are known (fast, no DEM physics).
 
 from __future__ import annotations
 
+import math
 import types
 from pathlib import Path
 
@@ -147,3 +148,19 @@ def fake_run():
     :func:`tpmsflow.discharge.run_discharge` on the stand-in engine (a random cell of 600
     spheres, k_c in kJ m-3, ``cfg`` default ``small_config()``)."""
     return _fake_run
+
+
+def _rotation_matrix(n, theta):
+    """Active rotation by theta [rad] about the unit vector n, written out element by element
+    (not Rodrigues' vector form, which tpmsflow.frame uses)."""
+    x, y, z = n
+    c, s, C = math.cos(theta), math.sin(theta), 1 - math.cos(theta)
+    return np.array([[c + x * x * C, x * y * C - z * s, x * z * C + y * s],
+                     [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
+                     [z * x * C - y * s, z * y * C + x * s, c + z * z * C]])
+
+
+@pytest.fixture(scope="session")
+def rotation_matrix():
+    """``rotation_matrix(n, theta)``: the (3, 3) active rotation by theta [rad] about unit n."""
+    return _rotation_matrix

@@ -11,15 +11,6 @@ from tpmsflow.frame import N_FRAME, REVERSAL_RAMP, Rotation, Vibration, unit_axi
 G = params.GRAVITY
 
 
-def rotation_matrix(n, theta):
-    """Active rotation by theta about unit n, written out (not Rodrigues' vector form)."""
-    x, y, z = n
-    c, s, C = math.cos(theta), math.sin(theta), 1 - math.cos(theta)
-    return np.array([[c + x * x * C, x * y * C - z * s, x * z * C + y * s],
-                     [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
-                     [z * x * C - y * s, z * y * C + x * s, c + z * z * C]])
-
-
 def test_gamma_and_amplitude_convert_both_ways():
     v = Vibration.from_gamma("z", 2.5, 120.0)
     assert v.gamma == pytest.approx(2.5, rel=1e-12)
@@ -46,7 +37,7 @@ def test_zero_amplitude_is_gravity_exactly():
     assert np.array_equal(tab[:, :3], np.tile([0.0, 0.0, -G], (101, 1)))
 
 
-def test_steady_rotation_turns_gravity_into_the_cell_frame():
+def test_steady_rotation_turns_gravity_into_the_cell_frame(rotation_matrix):
     n = unit_axis((1.0, 2.0, 0.5))
     r = Rotation(n, 4.0)
     t = np.linspace(0.0, 2.0, 57)

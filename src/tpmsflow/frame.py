@@ -154,9 +154,9 @@ class Rotation:
     def table(self, t, g=None) -> np.ndarray:
         """(n, :data:`N_FRAME`) at times ``t`` [s]: gravity turned into the cell frame, Ω, Ω̇."""
         t = np.atleast_1d(np.asarray(t, float))
-        s, ds, _ = self._sense(t)
+        s, ds, integral = self._sense(t)
         n = np.asarray(self.axis)
-        theta = self.angle(t)
+        theta = self.omega * integral
         g0 = _gravity(g)
         # g_c = Rᵀ(θ) g0: g0 rotated by -θ about n (Rodrigues)
         c, sn = np.cos(theta)[:, None], np.sin(theta)[:, None]

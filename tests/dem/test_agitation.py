@@ -13,7 +13,7 @@ from tpmsflow.frame import Rotation, Vibration
 D = params.D_PARTICLE  # [m]
 R = D / 2
 G = params.GRAVITY
-MASS = params.DENSITY * math.pi / 6 * D**3  # [kg]
+MASS = params.particle_mass()  # [kg]
 WIDE = (np.full(3, -40 * D), np.full(3, 40 * D))
 
 
@@ -73,15 +73,7 @@ def test_cohesive_sphere_leaves_at_the_gamma_its_pull_off_force_predicts(margin,
         assert gap < 0.0, gap
 
 
-def rotation_matrix(n, theta):
-    x, y, z = n
-    c, s, C = math.cos(theta), math.sin(theta), 1 - math.cos(theta)
-    return np.array([[c + x * x * C, x * y * C - z * s, x * z * C + y * s],
-                     [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
-                     [z * x * C - y * s, z * y * C + x * s, c + z * z * C]])
-
-
-def rotating_fall_errors(dt, t_end=0.04):
+def rotating_fall_errors(rotation_matrix, dt, t_end=0.04):
     """Largest deviation of a free sphere's cell-frame position [m] and spin [rad s-1] from the
     inertial solution (see the test below), sampled every 0.008 s to ``t_end``; and the
     distance travelled [m]."""
@@ -106,14 +98,14 @@ def rotating_fall_errors(dt, t_end=0.04):
     return ex, ew, float(np.linalg.norm(sim.x[0] - x0))
 
 
-def test_free_sphere_in_a_rotating_cell_follows_the_inertial_straight_fall():
+def test_free_sphere_in_a_rotating_cell_follows_the_inertial_straight_fall(rotation_matrix):
     """No contact: in the inertial frame the sphere falls on a parabola and keeps its spin; seen
     from a cell rotating at ω about n (1.2 rad in 0.04 s) it is that parabola turned by -ωt
     (x = Rᵀ X) and its spin Rᵀ W - Ω. The engine integrates the cell frame's centrifugal,
     Coriolis and spin terms with the half-step velocities of velocity Verlet (docs/model.md
     §3.8), so the deviation is first order in Δt: it halves when Δt does."""
-    ex1, ew1, travel = rotating_fall_errors(1e-6)
-    ex2, ew2, _ = rotating_fall_errors(0.5e-6)
+    ex1, ew1, travel = rotating_fall_errors(rotation_matrix, 1e-6)
+    ex2, ew2, _ = rotating_fall_errors(rotation_matrix, 0.5e-6)
     assert travel > 100 * D  # it did move
     assert ex1 < 1e-4 * travel and ew1 < 1e-4 * 80.0
     assert 1.6 < ex1 / ex2 < 2.4, (ex1, ex2)

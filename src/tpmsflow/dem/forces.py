@@ -49,6 +49,12 @@ def _init_forces(n, mass, f, t, ovl, gx, gy, gz, track):
             ovl[i] = 0.0
 
 
+@njit(inline="always")
+def _cross(ax, ay, az, bx, by, bz):
+    """a × b, by components."""
+    return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+
+
 @njit(parallel=True, cache=CACHE)
 def frame_forces(n, x, v, w, rad, mass, f, t, om, dom):
     """Add the rotating cell frame's fictitious forces and torques to the started sums
@@ -59,31 +65,19 @@ def frame_forces(n, x, v, w, rad, mass, f, t, om, dom):
     ax, ay, az = dom[0], dom[1], dom[2]
     for i in prange(n):
         xi, yi, zi = x[i, 0], x[i, 1], x[i, 2]
-        # Ω×x, then Ω×(Ω×x)
-        cx = oy * zi - oz * yi
-        cy = oz * xi - ox * zi
-        cz = ox * yi - oy * xi
-        ccx = oy * cz - oz * cy
-        ccy = oz * cx - ox * cz
-        ccz = ox * cy - oy * cx
-        # Ω×v
-        vx, vy, vz = v[i, 0], v[i, 1], v[i, 2]
-        kx = oy * vz - oz * vy
-        ky = oz * vx - ox * vz
-        kz = ox * vy - oy * vx
-        # Ω̇×x
-        ex = ay * zi - az * yi
-        ey = az * xi - ax * zi
-        ez = ax * yi - ay * xi
+        cx, cy, cz = _cross(ox, oy, oz, xi, yi, zi)                   # Ω×x
+        ccx, ccy, ccz = _cross(ox, oy, oz, cx, cy, cz)                # Ω×(Ω×x)
+        kx, ky, kz = _cross(ox, oy, oz, v[i, 0], v[i, 1], v[i, 2])    # Ω×v
+        ex, ey, ez = _cross(ax, ay, az, xi, yi, zi)                   # Ω̇×x
         m = mass[i]
         f[i, 0] -= m * (ccx + 2.0 * kx + ex)
         f[i, 1] -= m * (ccy + 2.0 * ky + ey)
         f[i, 2] -= m * (ccz + 2.0 * kz + ez)
         inertia = 0.4 * m * rad[i] * rad[i]
-        wx, wy, wz = w[i, 0], w[i, 1], w[i, 2]
-        t[i, 0] -= inertia * ((oy * wz - oz * wy) + ax)
-        t[i, 1] -= inertia * ((oz * wx - ox * wz) + ay)
-        t[i, 2] -= inertia * ((ox * wy - oy * wx) + az)
+        sx, sy, sz = _cross(ox, oy, oz, w[i, 0], w[i, 1], w[i, 2])    # Ω×ω
+        t[i, 0] -= inertia * (sx + ax)
+        t[i, 1] -= inertia * (sy + ay)
+        t[i, 2] -= inertia * (sz + az)
 
 
 # rows of a batch's scratch block (``scr[slot]``, row r at [r * BATCH, (r + 1) * BATCH)):

@@ -25,7 +25,7 @@ from ._sources import cache_ok
 #: they inline or call; listed in ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`.
 #: Numba's on-disk cache is keyed on this file alone, so this line is what tells it that one of
 #: those changed (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES_DIGEST = "b52136f7a58a561d"
+SOURCES_DIGEST = "ec8fd0810bcd565b"
 CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 
