@@ -154,6 +154,32 @@ def test_aggregate_per_geometry_lists_leave_holes(holey_files):
     plotting.plot_kinematics(kin, "schwarz_p", 35e3)
 
 
+def test_holes_written_and_read_back_are_missing_not_numbers(holey_files, tmp_path):
+    """An integer variable of a case not run is NaN after a write and a read (its _FillValue),
+    never INT64_MIN or, for ``arrested``, 0 ("not arrested"); the compressed product holds the
+    run's values exactly."""
+    import xarray as xr
+
+    from tpmsflow import io
+
+    for name, build in (("retention", aggregate.aggregate_retention), ("kinematics", aggregate.aggregate_kinematics)):
+        ds = build(holey_files, geometries=["schwarz_p", "gyroid"])
+        path = io.write_netcdf(ds, tmp_path / f"{name}.nc", compress=True)
+        with xr.open_dataset(path) as back:
+            hole = back.sel(geometry="gyroid", k_c=35e3, seed=1)
+            ran = back.sel(geometry="schwarz_p", k_c=35e3, seed=1)
+            ints = [v for v in ds.data_vars if np.dtype(ds[v].encoding.get("dtype", ds[v].dtype)).kind in "iu"]
+            assert ints, name
+            for v in ints:
+                assert np.all(np.isnan(hole[v].values)), (name, v)
+                assert np.all(np.isfinite(ran[v].values)), (name, v)
+            for v in ds.data_vars:
+                np.testing.assert_array_equal(back[v].values, ds[v].values, err_msg=f"{name}.{v}")
+            if name == "retention":
+                assert int(ran["n_powder_initial"]) == int(xr.open_dataset(holey_files[1])["n_powder_initial"])
+                assert np.any(ran["arrested"].values == 1)  # the fake k_c = 35 run arrests
+
+
 def test_figures_mark_arrested_runs_and_paper_values_only_at_paper_scale(run_files):
     ds = aggregate.aggregate_retention(run_files)
     # the fake k_c = 35 runs arrest with 40 % inside; the k_c = 0 ones empty the cell (drained)

@@ -63,6 +63,24 @@ def _order(ds: xr.Dataset, geometries: Sequence[str] | None) -> xr.Dataset:
     return ds.transpose(*SWEEP, ...)
 
 
+#: stored in an integer variable of an aggregate where its case was not run (the sweep grid is
+#: dense, the runs need not be): CF ``_FillValue``, so xarray reads the case back as NaN
+MISSING_INT = -1
+
+
+def _missing_as_fill(ds: xr.Dataset) -> xr.Dataset:
+    """Give every integer variable (as stored) a ``_FillValue`` of :data:`MISSING_INT`: the outer
+    join of the runs turns an integer variable with a case not run into floats with NaN, which
+    written back as integers would become INT64_MIN (counts) or 0 (``arrested``: "not
+    arrested") without a word."""
+    for var in ds.variables.values():
+        dtype = np.dtype(var.encoding.get("dtype", var.dtype))
+        if dtype.kind in "iu" and var.ndim > 0:
+            var.encoding["dtype"] = dtype
+            var.encoding["_FillValue"] = dtype.type(MISSING_INT)
+    return ds
+
+
 def _spread(da: xr.DataArray) -> xr.DataArray:
     n = da.notnull().sum("seed")
     std = da.std("seed", ddof=1, skipna=True) if da.sizes["seed"] > 1 else xr.full_like(da.isel(seed=0), np.nan)
@@ -103,8 +121,9 @@ def aggregate_retention(paths: Iterable, geometries: Sequence[str] | None = None
         n_runs=len(runs),
         spread="sample standard deviation over packing seeds (ddof = 1); NaN with a single seed",
         t50_t10="first crossing of retention 0.5 / 0.1, linear between samples; NaN if never reached",
+        missing=f"a case not run: NaN (integer variables store {MISSING_INT}, their _FillValue)",
     )
-    return ds
+    return _missing_as_fill(ds)
 
 
 def aggregate_kinematics(paths: Iterable, geometries: Sequence[str] | None = None) -> xr.Dataset:
@@ -133,5 +152,6 @@ def aggregate_kinematics(paths: Iterable, geometries: Sequence[str] | None = Non
         "tpmsflow kinematics and contact statistics at the snapshot times",
         n_runs=len(runs),
         slab="free particles with |y| < d/2, padded with NaN beyond slab_count",
+        missing=f"a case not run: NaN (integer variables store {MISSING_INT}, their _FillValue)",
     )
-    return ds
+    return _missing_as_fill(ds)

@@ -71,9 +71,19 @@ _KEPT_ENCODING = ("dtype", "_FillValue", "zlib", "complevel", "shuffle", "compre
                   "units", "calendar", "scale_factor", "add_offset")
 
 
-def write_netcdf(ds, path: str | os.PathLike) -> Path:
+#: deflate level of a compressed product (``write_netcdf(..., compress=True)``): zlib 4 with the
+#: byte shuffle. Measured on the Schwarz-P k_c = 35 run at L = 100 d: 796 -> 482 kB; on the
+#: six-run kinematics.nc (mostly NaN-padded slabs): 5.4 -> 1.3 MB; the values are unchanged
+COMPLEVEL = 4
+
+
+def write_netcdf(ds, path: str | os.PathLike, compress: bool = False) -> Path:
     """Write an xarray Dataset to ``path`` atomically (:mod:`tpmsflow.atomic`): a temporary file in
     the same folder with the umask's permissions, flushed to disk, then renamed.
+
+    ``compress``: deflate every numeric array (lossless zlib, :data:`COMPLEVEL`, with shuffle):
+    for the products that are committed and shared (run files, the aggregates), not for the
+    large intermediates that are rewritten often (packings, cells).
 
     A reader (or Snakemake) never sees a partially written file under ``path``; on any error the
     temporary file is removed, a previous ``path`` is left as it was, and the exception propagates
@@ -89,6 +99,8 @@ def write_netcdf(ds, path: str | os.PathLike) -> Path:
             # where it was read from (source, chunking, its file's "coordinates")
             enc = {k: v for k, v in var.encoding.items() if k in _KEPT_ENCODING}
             encoding[name] = dict(enc, fletcher32=True)
+            if compress:
+                encoding[name].update(zlib=True, complevel=COMPLEVEL, shuffle=True)
     with atomic.writing(path) as tmp:
         try:
             ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)

@@ -8,5 +8,5 @@ from tpmsflow.aggregate import aggregate_kinematics
 logging.basicConfig(filename=snakemake.log[0], level=logging.INFO, format="%(asctime)s %(message)s")
 
 ds = aggregate_kinematics(snakemake.input.runs, geometries=snakemake.params.geometries)
-io.write_netcdf(ds, snakemake.output[0])
+io.write_netcdf(ds, snakemake.output[0], compress=True)
 logging.info("%d runs -> %s, dims %s", len(snakemake.input.runs), snakemake.output[0], dict(ds.sizes))

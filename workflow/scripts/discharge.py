@@ -56,6 +56,6 @@ with open(snakemake.log[0], "w", buffering=1) as log_file, open(attempts, "a", b
         checkpoint_interval=bookkeeping["checkpoint_interval"],
         dump_dir=snakemake.params.dump_dir,
     )
-    io.write_netcdf(ds, snakemake.output[0])
+    io.write_netcdf(ds, snakemake.output[0], compress=True)
     log(f"wrote {snakemake.output[0]}")
 attempts.unlink(missing_ok=True)
