@@ -62,7 +62,7 @@ def test_a_stale_digest_turns_the_cache_off_with_a_warning():
         warnings.simplefilter("error")
         assert _sources.cache_ok(name, now) is True
     with pytest.warns(RuntimeWarning, match=rf"{name}: its sources constants.py, contact.py, "
-                      r"lists.py, partition.py, prefetch.py, forces.py changed"
+                      r"lists.py, partition.py, prefetch.py, bundles.py, forces.py changed"
                       r".*kernel_sources --write"):
         assert _sources.cache_ok(name, "0" * 16) is False
 

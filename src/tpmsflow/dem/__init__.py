@@ -3,7 +3,9 @@
 Layers (each depends only on those above it), one concept each: ``constants`` -> ``state``
 -> ``grid`` (cell order, binning, sorting) -> ``lists`` (Verlet neighbour lists) ->
 ``partition`` (force units and their thread balance) -> ``history`` (tangential springs across
-rebuilds) -> ``contact`` (the contact law) -> ``forces`` (the force driver) -> ``integrate``
+rebuilds) -> ``contact`` (the contact law) -> ``bundles`` (the drivers' grouped arguments:
+free particles, frozen ones, a neighbour list, the box, the threads' work) -> ``forces`` (the
+force driver) -> ``integrate``
 (velocity Verlet, sleeping, the compiled time loop) -> ``observe`` -> ``checkpoint`` ->
 ``run`` (:class:`Simulation`). Their default values (material, density, time step, gravity,
 skin, stability limit) are the study's, from :mod:`tpmsflow.params`.

@@ -39,7 +39,9 @@ HERE = Path(__file__).resolve().parent
 #: kernels call another module's kernels lists what those compile in too (``integrate.py``:
 #: ``forces.compute_forces`` and the sources of ``forces.py``), so that it is found stale,
 #: not cached, when one of those changed and the digests were not recorded yet; ``history.py``
-#: compiles in no sibling source
+#: compiles in no sibling source. ``bundles.py`` counts as compiled in: the kernels read the
+#: bundles' fields by their position in the tuple, so reordering two fields of one type would
+#: otherwise leave cached kernels reading the wrong array
 KERNEL_MODULES = {
     "contact.py": ("constants.py",),
     "grid.py": ("constants.py",),
@@ -47,9 +49,10 @@ KERNEL_MODULES = {
     "partition.py": ("constants.py", "lists.py"),
     "history.py": (),
     "observe.py": ("constants.py",),
-    "forces.py": ("constants.py", "contact.py", "lists.py", "partition.py", "prefetch.py"),
+    "forces.py": ("constants.py", "contact.py", "lists.py", "partition.py", "prefetch.py",
+                  "bundles.py"),
     "integrate.py": ("constants.py", "contact.py", "lists.py", "partition.py", "prefetch.py",
-                     "forces.py"),
+                     "bundles.py", "forces.py"),
 }
 
 _LINE = re.compile(r'^SOURCES_DIGEST = "([0-9a-f]*)"$', re.M)

@@ -26,7 +26,7 @@ from .prefetch import prefetch, prefetch_w
 #: they inline or call; listed in ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`.
 #: Numba's on-disk cache is keyed on this file alone, so this line is what tells it that one of
 #: those changed (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES_DIGEST = "f235a96d96a8cb1f"
+SOURCES_DIGEST = "078e37872ad0c9b6"
 CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 
@@ -384,13 +384,14 @@ def _unit_forces(phase, units, uwork, x, v, w, rad, mass, f, t, ovl, xw, radw, o
 
 
 @njit(cache=CACHE)
-def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
-                   xw, radw,
-                   offf, nbf, rowf, histf, touchf, offw, nbw, roww, histw, touchw, units, uwork,
-                   pff, pfw, gx, gy, gz, dt, record, track, recf, recw, scr, sci, quiet, nsleep,
+def compute_forces(n, p, walls, ff, fw, work, gx, gy, gz, dt, record, track, quiet, nsleep,
                    wake2, init=True, rot=None):
-    """Forces f [N] and torques t [N m] on the n free particles; with ``track``,
-    ``ovl[i] = max delta/(r_i+r_j)`` over i's contacts (what the overlap guard reads; the time
+    """Forces ``p.f`` [N] and torques ``p.t`` [N m] on the n free particles ``p``
+    (:class:`~tpmsflow.dem.bundles.Free`) from their contacts with each other (the half list
+    ``ff``) and with the frozen particles ``walls`` (the list ``fw``; both
+    :class:`~tpmsflow.dem.bundles.Entries`), the units and scratch of ``work``
+    (:class:`~tpmsflow.dem.bundles.Work`), gravity (gx, gy, gz) [m s-2], time step ``dt`` [s].
+    With ``track``, ``ovl[i] = max delta/(r_i+r_j)`` over i's contacts (what the overlap guard reads; the time
     loop skips it between guard checks: measured +10 %, 9.2e6 -> 1.0e7 particle-steps/s on the
     dense 50k bed, 1 thread).
 
@@ -400,11 +401,10 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     ones, so the sum on each particle is taken in the same order for any thread count;
     ``uwork`` (m,) int64: the work of each unit, by which they are dealt to the threads
     (:func:`~tpmsflow.dem.partition.unit_work`; any values give the same result bitwise).
-    When ``record`` is true, ``recf[k]``/``recw[k]`` get (delta [m], normal force [N], |F| [N])
-    of list entry k (delta = 0 for entries not in contact). ``rowf``/``roww``: the row (free
-    particle) of each list entry (:func:`~tpmsflow.dem.lists.entry_rows`); ``scr``,
-    ``sci``: scratch blocks, (slots, N_SCRATCH * BATCH) float and (slots, N_SCRATCH_INT, BATCH)
-    int64, one slot per thread that may run the kernel (:func:`scratch`).
+    When ``record`` is true, ``ff.rec[k]``/``fw.rec[k]`` get (delta [m], normal force [N], |F|
+    [N]) of list entry k (delta = 0 for entries not in contact). ``work.scr``, ``work.sci``:
+    scratch blocks, (slots, N_SCRATCH * BATCH) float and (slots, N_SCRATCH_INT, BATCH) int64,
+    one slot per thread that may run the kernel (:func:`scratch`).
 
     Measured (dense settled 50k bed, k_c = 0, 1 thread, quiet VM): the half list with unit
     phases replaced a full list evaluated from both sides: forces 222 -> 134 ns per
@@ -422,18 +422,21 @@ def compute_forces(n, x, v, w, rad, mass, f, t, ovl,
     """
     # BATCH is compiled into the kernels: scratch of another size (a stale on-disk cache after
     # an edit of constants.py) must not be written past its end
+    scr, sci = work.scr, work.sci
     if (sci.shape[2] != BATCH or sci.shape[1] != N_SCRATCH_INT
             or scr.shape[1] != N_SCRATCH * BATCH or sci.shape[0] < 1
             or scr.shape[0] != sci.shape[0]):
         raise ValueError("force-kernel scratch does not match the compiled BATCH/units")
     if init:
-        _init_forces(n, mass, f, t, ovl, gx, gy, gz, track)
+        _init_forces(n, p.mass, p.f, p.t, p.ovl, gx, gy, gz, track)
         if rot is not None:
-            frame_forces(n, x, v, w, rad, mass, f, t, rot[:3], rot[3:])
+            frame_forces(n, p.x, p.v, p.w, p.rad, p.mass, p.f, p.t, rot[:3], rot[3:])
+    # the parallel kernel takes the arrays one by one (see tpmsflow.dem.bundles)
     for phase in range(2):
-        _unit_forces(phase, units, uwork, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf,
-                     rowf, histf, touchf, offw, nbw, roww, histw, touchw, pff, pfw, dt, record,
-                     track, recf, recw, scr, sci, quiet, nsleep, wake2)
+        _unit_forces(phase, work.units, work.uwork, p.x, p.v, p.w, p.rad, p.mass, p.f, p.t,
+                     p.ovl, walls.x, walls.rad, ff.off, ff.nb, ff.row, ff.hist, ff.touch,
+                     fw.off, fw.nb, fw.row, fw.hist, fw.touch, ff.coef, fw.coef, dt, record,
+                     track, ff.rec, fw.rec, scr, sci, quiet, nsleep, wake2)
 
 
 def scratch(slots):

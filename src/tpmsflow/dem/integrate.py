@@ -25,7 +25,7 @@ from ._sources import cache_ok
 #: they inline or call; listed in ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`.
 #: Numba's on-disk cache is keyed on this file alone, so this line is what tells it that one of
 #: those changed (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES_DIGEST = "ec8fd0810bcd565b"
+SOURCES_DIGEST = "4fa22bc52222347a"
 CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 
@@ -204,11 +204,14 @@ def final_integrate(n, v, w, f, t, hm, hr):
 
 
 @njit(cache=CACHE)
-def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi, exit_step,
-            exit_face, chunk_max, xw, radw, offf, nbf, rowf, histf, touchf, offw, nbw, roww,
-            histw, touchw, units, uwork, pff, pfw, gx, gy, gz, dt, rebuild_d2, guard_s2, recf,
-            recw, scr, sci, quiet, nsleep, sleep2, frame=None):
-    """Run up to ``nsteps`` whole steps without leaving compiled code.
+def advance(nsteps, step0, n, p, box, walls, ff, fw, work, gx, gy, gz, dt, rebuild_d2, guard_s2,
+            quiet, nsleep, sleep2, frame=None):
+    """Run up to ``nsteps`` whole steps without leaving compiled code: the n free particles
+    ``p`` in the box ``box``, their contacts with each other (``ff``) and with the frozen
+    ``walls`` (``fw``), dealt to the threads by ``work`` (the bundles of
+    :mod:`tpmsflow.dem.bundles`); gravity (gx, gy, gz) [m s-2]; ``dt`` [s]. A particle's drift
+    since the last rebuild beyond sqrt(``rebuild_d2``) [m] stops the loop for a rebuild; a step
+    beyond sqrt(``guard_s2``) [m] for the stability guard.
 
     Returns (steps started, status). On ``STATUS_REBUILD`` / ``STATUS_STEP_GUARD`` the last
     step stopped after its drift: the caller rebuilds (or raises), then computes forces and
@@ -218,14 +221,18 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi,
     time of step ``step0 + s + 1``: its g - a replaces (gx, gy, gz), and where Ω or dΩ/dt is
     non-zero :func:`~tpmsflow.dem.forces.frame_forces` adds the rotating frame's terms. None:
     gravity alone (pruned when Numba compiles; never together with sleeping).
+
+    ``quiet``, ``nsleep``, ``sleep2``: sleeping (:func:`sleep_pass`); ``quiet`` None: off.
     """
+    x, v, w, f, t, hm, hr, mass, x0 = p.x, p.v, p.w, p.f, p.t, p.hm, p.hr, p.mass, p.x0
+    lo, hi, exit_step, exit_face, chunk_max = box.lo, box.hi, box.exit_step, box.exit_face, work.chunk_max
     for s in range(nsteps):
         step = step0 + s + 1
         # from the second step on, the previous step's final half kick is fused in here
         if quiet is not None:  # (quiet None: pruned when Numba compiles)
             initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
                               exit_step, exit_face, chunk_max, s > 0, False)
-            sleep_pass(n, v, w, f, t, hm, hr, mass, rad, dt, quiet, nsleep, sleep2, True,
+            sleep_pass(n, v, w, f, t, hm, hr, mass, p.rad, dt, quiet, nsleep, sleep2, True,
                        gx, gy, gz)
         elif frame is not None:  # (frame None: pruned when Numba compiles)
             initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
@@ -236,7 +243,7 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi,
                 if frame[s, c] != 0.0:
                     turning = True
             if turning:
-                frame_forces(n, x, v, w, rad, mass, f, t, frame[s, 3:6], frame[s, 6:9])
+                frame_forces(n, x, v, w, p.rad, mass, f, t, frame[s, 3:6], frame[s, 6:9])
         else:
             initial_integrate(n, x, v, w, f, t, hm, hr, mass, x0, dt, step, lo, hi,
                               exit_step, exit_face, chunk_max, s > 0, True, gx, gy, gz)
@@ -249,9 +256,8 @@ def advance(nsteps, step0, n, x, v, w, f, t, ovl, rad, mass, hm, hr, x0, lo, hi,
             return s + 1, STATUS_STEP_GUARD
         if dmax > rebuild_d2:
             return s + 1, STATUS_REBUILD
-        compute_forces(n, x, v, w, rad, mass, f, t, ovl, xw, radw, offf, nbf, rowf, histf, touchf,
-                       offw, nbw, roww, histw, touchw, units, uwork, pff, pfw, gx, gy, gz, dt,
-                       False, False, recf, recw, scr, sci, quiet, nsleep, sleep2, False)
+        compute_forces(n, p, walls, ff, fw, work, gx, gy, gz, dt, False, False, quiet, nsleep,
+                       sleep2, False)
     if nsteps > 0:
         final_integrate(n, v, w, f, t, hm, hr)  # the last step's final half kick
     return nsteps, STATUS_DONE

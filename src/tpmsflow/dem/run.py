@@ -12,6 +12,7 @@ from . import checkpoint
 from .constants import (FACES, FLOAT, FREE, FROZEN, INDEX, N_CHUNKS, N_UNITS, NBR, NO_EXIT,
                         STATUS_DONE, STATUS_REBUILD, STATUS_STEP_GUARD)
 from .contact import P_YSTAR, Material, pair_coefficients
+from .bundles import Box, Entries, Free, Frozen, Work
 from .forces import compute_forces, scratch
 from .grid import Grid, cell_of, counting_sort, permuted
 from .history import remap_history, touch_flags
@@ -360,14 +361,30 @@ class Simulation:
             g = row[:3]
             if np.any(row[3:] != 0.0):
                 rot = np.ascontiguousarray(row[3:])
-        compute_forces(self.n_free, self.x, self.v, self.w, self.radius, self.mass, self.f,
-                       self.t, self.ovl, self.xw, self.radw, self.offf, self.nbf, self.rowf,
-                       self.histf, self.touchf, self.offw, self.nbw, self.roww, self.histw,
-                       self.touchw, self.units, self.uwork, self.pff, self.pfw, g[0],
-                       g[1], g[2], self.dt, record, track,
-                       self._recf if record else _EMPTY_REC, self._recw if record else _EMPTY_REC,
-                       self._scr, self._sci, self._quiet, self.sleep_steps, self._sleep2,
+        ff, fw = self._entries(record)
+        compute_forces(self.n_free, self._free(), self._walls, ff, fw, self._work(), g[0], g[1],
+                       g[2], self.dt, record, track, self._quiet, self.sleep_steps, self._sleep2,
                        True, rot)
+
+    # the kernels' grouped arguments (tpmsflow.dem.bundles), from the arrays of this moment (a
+    # rebuild replaces them)
+    def _free(self) -> Free:
+        return Free(self.x, self.v, self.w, self.f, self.t, self.ovl, self.radius, self.mass,
+                    self._hm, self._hr, self.x0)
+
+    @property
+    def _walls(self) -> Frozen:
+        return Frozen(self.xw, self.radw)
+
+    def _entries(self, record: bool) -> tuple[Entries, Entries]:
+        """The free-free and free-frozen lists; with ``record`` their contact tables."""
+        return (Entries(self.offf, self.nbf, self.rowf, self.histf, self.touchf,
+                        self._recf if record else _EMPTY_REC, self.pff),
+                Entries(self.offw, self.nbw, self.roww, self.histw, self.touchw,
+                        self._recw if record else _EMPTY_REC, self.pfw))
+
+    def _work(self) -> Work:
+        return Work(self.units, self.uwork, self._scr, self._sci, self._chunk_max)
 
     def _frame_table(self, first_step, nsteps):
         """The frame's table (nsteps, 9) at the force times of steps first_step, ... ."""
@@ -413,16 +430,12 @@ class Simulation:
         table = None if self.frame is None else self._frame_table(self.step + 1, max(nsteps - 1, 0))
         while done < nsteps - 1:
             n = self.n_free
-            s, status = advance(nsteps - 1 - done, self.step, n, self.x, self.v, self.w, self.f,
-                                self.t, self.ovl, self.radius, self.mass, self._hm, self._hr,
-                                self.x0, self.lo, self.hi, self.exit_step, self.exit_face,
-                                self._chunk_max,
-                                self.xw, self.radw, self.offf, self.nbf, self.rowf,
-                                self.histf, self.touchf, self.offw, self.nbw, self.roww,
-                                self.histw, self.touchw, self.units, self.uwork, self.pff,
-                                self.pfw, self.g[0], self.g[1], self.g[2], self.dt, guard2,
-                                guard2, _EMPTY_REC, _EMPTY_REC, self._scr, self._sci,
-                                self._quiet, self.sleep_steps, self._sleep2,
+            ff, fw = self._entries(record=False)
+            s, status = advance(nsteps - 1 - done, self.step, n, self._free(),
+                                Box(self.lo, self.hi, self.exit_step, self.exit_face),
+                                self._walls, ff, fw, self._work(), self.g[0], self.g[1],
+                                self.g[2], self.dt, guard2, guard2, self._quiet,
+                                self.sleep_steps, self._sleep2,
                                 None if table is None else table[done:])
             self.step += s
             done += s
