@@ -1,6 +1,7 @@
-"""The blocked cell order of large grids (``grid.cell_rows``): a permutation of the cells
-made of whole x-rows and whole z-layer slabs; the engine on it lists the same pairs, keeps its
-force units race-free, its 1-vs-2-thread bitwise equality and its checkpoints."""
+"""The cell order of the grid (:mod:`tpmsflow.dem.grid`): the blocked order of large grids
+(``grid.cell_rows``) is a permutation of the cells made of whole x-rows and whole z-layer slabs;
+the engine on it lists the same pairs, keeps its force units race-free, its 1-vs-2-thread
+bitwise equality and its checkpoints."""
 
 import numpy as np
 import pytest
