@@ -7,6 +7,10 @@ The drivers unpack them and call the parallel kernels (``forces._unit_forces``,
 arrays arrive one by one is compiled with them marked non-aliasing, which it might not be if
 they arrived inside a tuple. So the grouping changes who reads the fields, not the machine
 code of the loops (a run is bitwise the same as with the positional signatures it replaced).
+Measured against them (dense settled 50k bed, k_c = 0, ``benchmarks/bench_engine.py``, the two
+versions in alternating processes, 3 rounds of 3 x 500 steps, medians): 1 thread 7.05e6
+positional / 7.12e6 grouped particle-steps/s; 2 threads (2 rounds) 1.20-1.52e7 / 1.08-1.20e7,
+within this VM's run-to-run noise.
 
 ``Simulation`` (:mod:`tpmsflow.dem.run`) builds them before each call from its attributes,
 which a neighbour rebuild replaces (cell order, new lists): a bundle is a view of the state of

@@ -26,7 +26,7 @@ from .prefetch import prefetch, prefetch_w
 #: they inline or call; listed in ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`.
 #: Numba's on-disk cache is keyed on this file alone, so this line is what tells it that one of
 #: those changed (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES_DIGEST = "078e37872ad0c9b6"
+SOURCES_DIGEST = "1d15c7bb4b8a424a"
 CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 

@@ -25,7 +25,7 @@ from ._sources import cache_ok
 #: they inline or call; listed in ``_sources.KERNEL_MODULES``), see :mod:`tpmsflow.dem._sources`.
 #: Numba's on-disk cache is keyed on this file alone, so this line is what tells it that one of
 #: those changed (``python -m tpmsflow.kernel_sources --write`` records it; a test checks it)
-SOURCES_DIGEST = "4fa22bc52222347a"
+SOURCES_DIGEST = "6141485cf938ccb8"
 CACHE = cache_ok(__name__, SOURCES_DIGEST)
 
 
