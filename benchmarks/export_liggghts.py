@@ -48,6 +48,7 @@ import numpy as np
 import xarray as xr
 
 from tpmsflow import params
+from tpmsflow.dem import FREE, FROZEN
 
 SKIN = 5e-6          # [m] the study's neighbour skin
 KC_CASES = (0.0, 35e3)
@@ -85,17 +86,17 @@ def write_data(cell: xr.Dataset, path: Path, density: float = params.DENSITY) ->
     a = 0.5 * float(cell.attrs["L"])
     # LIGGGHTS drops atoms outside [lo, hi) at read_data: the packing keeps centres in [-a, a)
     assert np.all(pos >= -a) and np.all(pos < a), "a centre lies outside the cube"
-    typ = np.where(kind == 1, 2, 1)
+    typ = np.where(kind == FROZEN, 2, 1)
     with open(path, "w") as f:
         f.write(f"tpmsflow carved cell {cell.attrs.get('geometry', '?')} L = {2 * a!r} m, "
-                f"{int((kind == 0).sum())} powder (type 1), {int((kind == 1).sum())} shell (type 2)\n\n")
+                f"{int((kind == FREE).sum())} powder (type 1), {int((kind == FROZEN).sum())} shell (type 2)\n\n")
         f.write(f"{len(pos)} atoms\n2 atom types\n\n")
         for ax in "xyz":
             f.write(f"{-a!r} {a!r} {ax}lo {ax}hi\n")
         f.write("\nAtoms\n\n")
         for i, (t, r, x) in enumerate(zip(typ.tolist(), rad.tolist(), pos.tolist())):
             f.write(f"{i + 1} {t} {2 * r!r} {density!r} {x[0]!r} {x[1]!r} {x[2]!r}\n")
-    return {"n_powder": int((kind == 0).sum()), "n_shell": int((kind == 1).sum()), "a": a}
+    return {"n_powder": int((kind == FREE).sum()), "n_shell": int((kind == FROZEN).sum()), "a": a}
 
 
 def material_fixes(young, poisson, restitution, friction, kc=None) -> str:
