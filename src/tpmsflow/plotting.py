@@ -157,9 +157,13 @@ def plot_retention_vs_kc(ds: xr.Dataset) -> Figure:
                 ax.plot([k], [stated[1]], mk, ms=10, mfc="none", mec=c, mew=1.2,
                         label=None if "paper" in marked else "paper's text (L = 100 d)")
                 marked.add("paper")
+    # the y axis from the decade of the smallest value drawn (never below half a particle)
     floor = 0.5 / max(float(np.nanmax(ds["n_powder_initial"].values)), 1.0)
+    drawn = [y for line in ax.get_lines() for y in np.asarray(line.get_ydata(), float)
+             if np.isfinite(y) and y > 0]
+    low = 10.0 ** np.floor(np.log10(min(drawn))) if drawn else floor
     ax.set_yscale("log", nonpositive="mask")
-    ax.set_ylim(floor, 1.5)
+    ax.set_ylim(max(floor, low), 1.5)
     ax.set_xlabel("$k_c$ [kJ m$^{-3}$]")
     ax.set_ylabel(label(ds["final_retention"]))
     t_end = float(ds["t_star"].values[-1])

@@ -123,6 +123,13 @@ def _verdict_value(ours: float, stated: float) -> str:
     return f"{'agrees' if ok else 'differs'} ({100 * diff:+.2f} pp)"
 
 
+def _tolerance_verdict(diff: float, tol: float, unit: str = "") -> str:
+    """'agrees' or 'differs' with the difference and the criterion, e.g. 'differs (+0.42 t*,
+    criterion within 0.25)'."""
+    word = "agrees" if abs(diff) <= tol else "differs"
+    return f"{word} ({diff:+.2f}{unit}; criterion: within {tol:g}{unit})"
+
+
 def paper_table(rows: list[dict]) -> str:
     by_case = {(r["geometry"], round(r["k_c"], 6)): r for r in rows if r["seed"] == rows[0]["seed"]}
     lines = ["| statement of the paper (L = 100 d) | paper | tpmsflow | verdict |", "|---|---|---|---|"]
@@ -148,7 +155,7 @@ def paper_table(rows: list[dict]) -> str:
             ours = onset_t_star(r["t_star"], r["retention"])
             lines.append(f"| Schwarz-P, k_c = {kc}: onset of the rapid discharge (evacuation rate at half its "
                          f"peak) | t* = {v:g} | t* = {_f(ours, '.2f')} | "
-                         f"{'agrees' if abs(ours - v) <= 0.5 else 'differs'} (within 0.5) |")
+                         f"{_tolerance_verdict(ours - v, 0.5)} |")
     v, text = paper.STATEMENTS["gyroid_dynamics_before_t_star"]
     for (g, k), r in sorted(by_case.items()):
         if g == "gyroid":
@@ -161,7 +168,7 @@ def paper_table(rows: list[dict]) -> str:
     for (g, k), r in sorted(by_case.items()):  # the statement covers k_c = 0 to 25 kJ m-3
         if g == "schwarz_p" and k <= 25.0:
             lines.append(f"| {text}: k_c = {k:g} | t* = {v:g} | t* = {_f(r['t10'], '.2f')} | "
-                         f"{'agrees' if abs(r['t10'] - v) <= 0.25 else 'differs'} (within 0.25) |")
+                         f"{_tolerance_verdict(r['t10'] - v, 0.25)} |")
     for kc, order in paper.ORDER.items():
         have = [g for g in order if (g, float(kc)) in by_case]
         if len(have) >= 2:
@@ -178,14 +185,14 @@ def paper_table(rows: list[dict]) -> str:
             lines.append(f"| {text} | {100 * v:g} % of d | {100 * snap:.2f} % of d at the six snapshots "
                          f"(histogram bins of 0.02 % d), {100 * worst:.2f} % over all samples "
                          f"({', '.join(name(r['geometry']) for r in have)}) | {'agrees' if ok else 'differs'} "
-                         f"{'(within 25 %)' if kc == 0.0 else ''} |")
+                         f"{'(criterion: within 25 % above)' if kc == 0.0 else '(criterion: never above)'} |")
     speeds, text = paper.STATEMENTS["peak_speed"]
     text = text.replace("|", r"\|")  # |v_z| inside a Markdown table cell
     for g, v in speeds.items():
         r = by_case.get((g, 0.0))
         if r is not None and math.isfinite(r["peak_speed"]):
             lines.append(f"| {text}: {name(g)}, k_c = 0, at the snapshots | {v:g} | {r['peak_speed']:.2f} | "
-                         f"{'agrees' if abs(r['peak_speed'] - v) <= 0.1 * v else 'differs'} (within 10 %) |")
+                         f"{_tolerance_verdict(100 * (r['peak_speed'] - v) / v, 10.0, ' %')} |")
     v, text = paper.STATEMENTS["powder_count"]
     n0 = {r["geometry"]: r["n0"] for r in by_case.values()}
     if n0:
