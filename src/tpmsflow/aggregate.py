@@ -66,6 +66,7 @@ def _order(ds: xr.Dataset, geometries: Sequence[str] | None) -> xr.Dataset:
 #: stored in an integer variable of an aggregate where its case was not run (the sweep grid is
 #: dense, the runs need not be): CF ``_FillValue``, so xarray reads the case back as NaN
 MISSING_INT = -1
+_MISSING_NOTE = f"a case not run: NaN (integer variables store {MISSING_INT}, their _FillValue)"
 
 
 def _missing_as_fill(ds: xr.Dataset) -> xr.Dataset:
@@ -121,7 +122,7 @@ def aggregate_retention(paths: Iterable, geometries: Sequence[str] | None = None
         n_runs=len(runs),
         spread="sample standard deviation over packing seeds (ddof = 1); NaN with a single seed",
         t50_t10="first crossing of retention 0.5 / 0.1, linear between samples; NaN if never reached",
-        missing=f"a case not run: NaN (integer variables store {MISSING_INT}, their _FillValue)",
+        missing=_MISSING_NOTE,
     )
     return _missing_as_fill(ds)
 
@@ -152,6 +153,6 @@ def aggregate_kinematics(paths: Iterable, geometries: Sequence[str] | None = Non
         "tpmsflow kinematics and contact statistics at the snapshot times",
         n_runs=len(runs),
         slab="free particles with |y| < d/2, padded with NaN beyond slab_count",
-        missing=f"a case not run: NaN (integer variables store {MISSING_INT}, their _FillValue)",
+        missing=_MISSING_NOTE,
     )
     return _missing_as_fill(ds)

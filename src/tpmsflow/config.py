@@ -234,8 +234,9 @@ class RunSettings:
     force_bins: int
     dump_every_samples: int           #: particle dumps every this many samples; 0: none
 
-    #: the fields that only size or watch the job: not part of a run's identity
-    BOOKKEEPING: ClassVar[tuple] = ("threads", "progress_interval")
+    #: the fields that only size or watch the job, not part of a run's identity: those of
+    #: :data:`BOOKKEEPING_RUN_KEYS` that are fields (set below the class)
+    BOOKKEEPING: ClassVar[tuple] = ()
 
     def replace(self, **changes) -> "RunSettings":
         """A copy with ``changes`` (field names as keywords); an unknown name raises TypeError."""
@@ -259,6 +260,10 @@ class RunSettings:
         d = dict(job_params, threads=threads, progress_interval=progress_interval)
         d["snapshots_t_star"] = tuple(d["snapshots_t_star"])
         return cls(**d)
+
+
+RunSettings.BOOKKEEPING = tuple(f.name for f in dataclasses.fields(RunSettings)
+                                if f.name in BOOKKEEPING_RUN_KEYS)
 
 
 def run_settings(cfg: dict) -> RunSettings:

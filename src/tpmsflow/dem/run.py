@@ -362,7 +362,7 @@ class Simulation:
             if np.any(row[3:] != 0.0):
                 rot = np.ascontiguousarray(row[3:])
         ff, fw = self._entries(record)
-        compute_forces(self.n_free, self._free(), self._walls, ff, fw, self._work(), g[0], g[1],
+        compute_forces(self.n_free, self._free(), self._walls(), ff, fw, self._work(), g[0], g[1],
                        g[2], self.dt, record, track, self._quiet, self.sleep_steps, self._sleep2,
                        True, rot)
 
@@ -372,9 +372,11 @@ class Simulation:
         return Free(self.x, self.v, self.w, self.f, self.t, self.ovl, self.radius, self.mass,
                     self._hm, self._hr, self.x0)
 
-    @property
     def _walls(self) -> Frozen:
         return Frozen(self.xw, self.radw)
+
+    def _box(self) -> Box:
+        return Box(self.lo, self.hi, self.exit_step, self.exit_face)
 
     def _entries(self, record: bool) -> tuple[Entries, Entries]:
         """The free-free and free-frozen lists; with ``record`` their contact tables."""
@@ -431,9 +433,8 @@ class Simulation:
         while done < nsteps - 1:
             n = self.n_free
             ff, fw = self._entries(record=False)
-            s, status = advance(nsteps - 1 - done, self.step, n, self._free(),
-                                Box(self.lo, self.hi, self.exit_step, self.exit_face),
-                                self._walls, ff, fw, self._work(), self.g[0], self.g[1],
+            s, status = advance(nsteps - 1 - done, self.step, n, self._free(), self._box(),
+                                self._walls(), ff, fw, self._work(), self.g[0], self.g[1],
                                 self.g[2], self.dt, guard2, guard2, self._quiet,
                                 self.sleep_steps, self._sleep2,
                                 None if table is None else table[done:])
